@@ -1,0 +1,38 @@
+# Set-up and the two README commands. A fresh machine needs only python3 (3.10+; the pinned
+# torch wheel needs 3.11 here): every target creates and fills .venv itself.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN     = $(VENV)/bin
+PIP     = $(BIN)/python -m pip install --disable-pip-version-check -q -c requirements/constraints.txt
+
+.PHONY: demo test lint install-dev clean
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+# torch + torchvision first, so no other package's requirement picks a different torch build.
+$(VENV)/.torch: $(BIN)/python requirements/constraints.txt
+	$(PIP) torch torchvision
+	touch $@
+
+$(VENV)/.base: $(VENV)/.torch pyproject.toml
+	$(PIP) -e .
+	touch $@
+
+$(VENV)/.dev: $(VENV)/.torch pyproject.toml
+	$(PIP) -e ".[dev,nuscenes]"
+	touch $@ $(VENV)/.base
+
+install-dev: $(VENV)/.dev
+
+## The main job on the embedded default.
+demo: $(VENV)/.base
+	$(BIN)/bimapper demo --out runs/demo
+
+## The whole test suite: lint + tests (pytest's "no tests collected" fails too).
+test: $(VENV)/.dev
+	$(BIN)/ruff check src tests
+	$(BIN)/python -m pytest
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache .hypothesis

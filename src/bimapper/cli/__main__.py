@@ -1,0 +1,5 @@
+import sys
+
+from bimapper.cli.app import main
+
+sys.exit(main())

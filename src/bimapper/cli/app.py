@@ -1,0 +1,69 @@
+"""The ``bimapper`` command line: a registry of subcommands and the entry point.
+
+A subcommand module registers itself with :func:`command`; later parts of the project add
+modules under ``bimapper/cli/commands/`` and list them in that package's ``__init__``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from bimapper import __version__
+from bimapper.errors import BimapperError
+from bimapper.registry import Registry
+
+__all__ = ["Command", "COMMANDS", "command", "build_parser", "main"]
+
+
+@dataclass(frozen=True)
+class Command:
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int | None]
+
+
+COMMANDS: Registry[Command] = Registry("command")
+
+
+def command(name: str, help: str, arguments: Callable[[argparse.ArgumentParser], None] | None = None):
+    """Register the decorated ``run(args) -> exit code | None`` as subcommand ``name``."""
+
+    def register(run: Callable[[argparse.Namespace], int | None]):
+        COMMANDS.register(name, Command(name, help, arguments or (lambda parser: None), run))
+        return run
+
+    return register
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import bimapper.cli.commands  # noqa: F401  (registers the subcommands)
+
+    parser = argparse.ArgumentParser(
+        prog="bimapper",
+        description="Bi-Mapper: BEV semantic road maps from surround-view cameras.",
+    )
+    parser.add_argument("--version", action="version", version=f"bimapper {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        cmd = COMMANDS.get(name)
+        cmd.add_arguments(sub.add_parser(name, help=cmd.help, description=cmd.help))
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; user errors print ``error: ...`` on stderr and return 2."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        code = COMMANDS.get(args.command).run(args)
+    except BimapperError as exc:
+        print(f"bimapper {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    return int(code or 0)

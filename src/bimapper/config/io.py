@@ -1,0 +1,124 @@
+"""Loading, overriding and saving configs.
+
+A config file is YAML under ``configs/``; it may name a ``base:`` file (relative to itself) whose
+values it overrides. Command-line overrides are dotted ``key=value`` pairs whose value is read as
+YAML (``model.fusion.lv_weight=0.1``, ``grid.xbound=[-30,30,0.3]``). The result is validated
+into :class:`~bimapper.config.schema.Config`: unknown keys and wrong types are errors naming the
+dotted key.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bimapper.config.schema import Config
+from bimapper.config.typed import from_data, to_data
+from bimapper.errors import ConfigError
+
+__all__ = ["load_config", "config_from_dict", "parse_override", "apply_overrides", "save_config", "config_to_yaml",
+           "resolve_config_path", "RESOLVED_CONFIG_NAME"]
+
+RESOLVED_CONFIG_NAME = "config.yaml"
+"""File name of the resolved config that every run writes into its output folder."""
+
+_SOURCE_CONFIGS = Path(__file__).resolve().parents[3] / "configs"  # the checkout's configs/ (editable installs)
+
+
+def resolve_config_path(name_or_path: str | Path) -> Path:
+    """A config file path, or a name looked up as ``configs/<name>.yaml`` (cwd, then the checkout)."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    for folder in (Path.cwd() / "configs", _SOURCE_CONFIGS):
+        candidate = folder / f"{name_or_path}.yaml"
+        if candidate.is_file():
+            return candidate
+    known = sorted(p.stem for p in _SOURCE_CONFIGS.glob("*.yaml")) if _SOURCE_CONFIGS.is_dir() else []
+    raise ConfigError(f"config '{name_or_path}': no such file or configs/<name>.yaml; known names: {', '.join(known)}")
+
+
+def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    path = path.resolve()
+    if path in chain:
+        raise ConfigError(f"{path}: 'base' chain loops back to itself")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ConfigError(f"{path}: 'base' must be a file name, got {base!r}")
+    return _merge(_read_yaml(path.parent / base, (*chain, path)), data)
+
+
+def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in top.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """``"a.b.c=value"`` -> (``["a", "b", "c"]``, YAML-parsed value)."""
+    key, sep, raw = text.partition("=")
+    parts = key.strip().split(".")
+    if not sep or not all(parts):
+        raise ConfigError(f"override '{text}': expected dotted.key=value")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"override '{text}': value is not valid YAML ({exc})") from exc
+    return parts, value
+
+
+def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
+    """Apply dotted overrides to plain config data (a new dict; the input is not changed)."""
+    out = copy.deepcopy(data)
+    for text in overrides:
+        parts, value = parse_override(text)
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"override '{text}': '{'.'.join(parts[: i + 1])}' is a value, not a section")
+            node = child
+        node[parts[-1]] = value
+    return out
+
+
+def config_from_dict(data: dict[str, Any], overrides: Iterable[str] = ()) -> Config:
+    """Validate plain data (plus overrides) into a :class:`Config`."""
+    return from_data(Config, apply_overrides(data, overrides))
+
+
+def load_config(name_or_path: str | Path | None = None, overrides: Iterable[str] = ()) -> Config:
+    """Load a config file (or the defaults when None), apply overrides, validate."""
+    data = {} if name_or_path is None else _read_yaml(resolve_config_path(name_or_path))
+    return config_from_dict(data, overrides)
+
+
+def config_to_yaml(config: Config) -> str:
+    """The resolved config as YAML text (loading it back gives an equal config)."""
+    return yaml.safe_dump(to_data(config), sort_keys=False, default_flow_style=None)
+
+
+def save_config(config: Config, folder: str | Path) -> Path:
+    """Write the resolved config as ``folder/config.yaml`` (every run does this); returns the path."""
+    path = Path(folder) / RESOLVED_CONFIG_NAME
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(config_to_yaml(config))
+    return path

@@ -1,0 +1,208 @@
+"""Camera rigs: bundled calibration files and the validating loader for user rig files.
+
+A rig is the cameras of a car, in a fixed order, with intrinsics for one image size and
+extrinsics ``ego_T_cam``. The JSON schema is in docs/rigs.md. ``load_rig`` accepts a bundled name
+(``nuscenes-n015``, ``cam2bev-1_FRLR``) or a path to a user's file in the same schema.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from bimapper.errors import RigError
+from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
+
+__all__ = ["Camera", "Rig", "load_rig", "bundled_rigs", "rig_from_dict"]
+
+_TOP_KEYS = {"name", "source", "frames", "image_size_hw", "cameras", "bev_ground_truth", "description"}
+_CAMERA_KEYS = {
+    "name", "intrinsics", "translation", "rotation_wxyz", "ego_R_cam",
+    "yaw_deg", "pitch_deg", "roll_deg", "yaw_deg_of_optical_axis",
+}
+_ORTHO_TOL = 1e-5
+_QUAT_NORM_TOL = 1e-3
+_YAW_TOL_DEG = 0.05
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """One camera: ``intrinsics`` (3, 3) for the rig's image size, ``ego_T_cam`` (4, 4), float64."""
+
+    name: str
+    intrinsics: np.ndarray
+    ego_T_cam: np.ndarray
+
+    @property
+    def optical_axis_yaw_deg(self) -> float:
+        """Yaw of the optical axis (camera +z) in the ego frame, degrees (0 = forward, 90 = left)."""
+        axis = self.ego_T_cam[:3, 2]
+        return math.degrees(math.atan2(axis[1], axis[0]))
+
+
+@dataclass(frozen=True, eq=False)
+class Rig:
+    """An ordered set of cameras with calibration for images of ``image_size_hw`` = (H, W)."""
+
+    name: str
+    image_size_hw: tuple[int, int]
+    cameras: tuple[Camera, ...]
+
+    @property
+    def camera_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.cameras)
+
+    def __len__(self) -> int:
+        return len(self.cameras)
+
+    def intrinsics(self, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        """``(N, 3, 3)`` K of every camera for ``image_size_hw``."""
+        return torch.tensor(np.stack([c.intrinsics for c in self.cameras]), dtype=dtype)
+
+    def ego_T_cam(self, dtype: torch.dtype = torch.float32) -> torch.Tensor:
+        """``(N, 4, 4)`` camera -> ego of every camera."""
+        return torch.tensor(np.stack([c.ego_T_cam for c in self.cameras]), dtype=dtype)
+
+    def resized(self, size_hw: tuple[int, int]) -> Rig:
+        """The same rig for images resized to ``size_hw`` (K updated, extrinsics unchanged)."""
+        k = resize_intrinsics(self.intrinsics(torch.float64), self.image_size_hw, size_hw).numpy()
+        cams = tuple(Camera(c.name, k[i], c.ego_T_cam) for i, c in enumerate(self.cameras))
+        return Rig(self.name, (int(size_hw[0]), int(size_hw[1])), cams)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The rig in the JSON schema of docs/rigs.md (``rig_from_dict`` reads it back)."""
+        return {
+            "name": self.name,
+            "image_size_hw": list(self.image_size_hw),
+            "cameras": [
+                {
+                    "name": c.name,
+                    "intrinsics": c.intrinsics.tolist(),
+                    "translation": c.ego_T_cam[:3, 3].tolist(),
+                    "ego_R_cam": c.ego_T_cam[:3, :3].tolist(),
+                }
+                for c in self.cameras
+            ],
+        }
+
+
+def bundled_rigs() -> list[str]:
+    """Names of the rigs shipped with the package."""
+    return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".json"))
+
+
+def load_rig(name_or_path: str | Path) -> Rig:
+    """Load and validate a rig: a bundled name (see :func:`bundled_rigs`) or a JSON file path."""
+    text = str(name_or_path)
+    if text in bundled_rigs():
+        source = f"bundled rig '{text}'"
+        raw = resources.files(__name__).joinpath(f"{text}.json").read_text()
+    else:
+        path = Path(text)
+        if not path.is_file():
+            raise RigError(
+                f"rig '{text}': no such file, and not a bundled rig (bundled: {', '.join(bundled_rigs())})"
+            )
+        source, raw = str(path), path.read_text()
+    try:
+        data = json.loads(raw)
+    except json.JSONDecodeError as exc:
+        raise RigError(f"{source}: not valid JSON ({exc})") from exc
+    default_name = text if text in bundled_rigs() else Path(text).stem
+    return rig_from_dict(data, source=source, default_name=default_name)
+
+
+def _matrix(value: Any, shape: tuple[int, ...], where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise RigError(f"{where}: expected numbers of shape {shape}, got {value!r}") from exc
+    if arr.shape != shape:
+        raise RigError(f"{where}: expected shape {shape}, got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise RigError(f"{where}: values must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _camera(entry: Any, where: str) -> Camera:
+    if not isinstance(entry, dict):
+        raise RigError(f"{where}: expected an object, got {type(entry).__name__}")
+    unknown = sorted(set(entry) - _CAMERA_KEYS)
+    if unknown:
+        raise RigError(f"{where}: unknown field(s) {unknown}; allowed: {sorted(_CAMERA_KEYS)}")
+    name = entry.get("name")
+    if not isinstance(name, str) or not name:
+        raise RigError(f"{where}: 'name' must be a non-empty string")
+    where = f"{where} ('{name}')"
+    for key in ("intrinsics", "translation"):
+        if key not in entry:
+            raise RigError(f"{where}: missing field '{key}'")
+    k = _matrix(entry["intrinsics"], (3, 3), f"{where}.intrinsics")
+    if k[0, 0] <= 0 or k[1, 1] <= 0 or not np.allclose(k[2], [0, 0, 1]) or k[1, 0] != 0:
+        raise RigError(f"{where}.intrinsics: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0, got {k.tolist()}")
+    t = _matrix(entry["translation"], (3,), f"{where}.translation")
+    rot = _rotation(entry, where)
+    ego_T_cam = make_transform(torch.from_numpy(rot), torch.from_numpy(t)).numpy()
+    cam = Camera(name, k, ego_T_cam)
+    for key in ("yaw_deg", "yaw_deg_of_optical_axis"):
+        if key in entry:
+            stated = float(entry[key])
+            diff = (cam.optical_axis_yaw_deg - stated + 180) % 360 - 180
+            if abs(diff) > _YAW_TOL_DEG:
+                raise RigError(
+                    f"{where}.{key}: states {stated} deg but the rotation's optical axis has yaw "
+                    f"{cam.optical_axis_yaw_deg:.3f} deg"
+                )
+    return cam
+
+
+def _rotation(entry: dict, where: str) -> np.ndarray:
+    rot = None
+    if "rotation_wxyz" in entry:
+        q = _matrix(entry["rotation_wxyz"], (4,), f"{where}.rotation_wxyz")
+        if abs(np.linalg.norm(q) - 1) > _QUAT_NORM_TOL:
+            raise RigError(f"{where}.rotation_wxyz: not a unit quaternion (norm {np.linalg.norm(q):.6f})")
+        rot = quaternion_to_rotation(torch.from_numpy(q)).numpy()
+    if "ego_R_cam" in entry:
+        r = _matrix(entry["ego_R_cam"], (3, 3), f"{where}.ego_R_cam")
+        if np.abs(r @ r.T - np.eye(3)).max() > _ORTHO_TOL or np.linalg.det(r) < 0:
+            raise RigError(f"{where}.ego_R_cam: not a rotation (orthonormal with determinant +1): {r.tolist()}")
+        if rot is not None and np.abs(rot - r).max() > _ORTHO_TOL:
+            raise RigError(f"{where}: rotation_wxyz and ego_R_cam disagree (max difference {np.abs(rot - r).max():.2e})")
+        rot = r
+    if rot is None:
+        raise RigError(f"{where}: give the camera -> ego rotation as 'rotation_wxyz' or 'ego_R_cam'")
+    return rot
+
+
+def rig_from_dict(data: Any, source: str = "rig", default_name: str = "rig") -> Rig:
+    """Validate a rig in the JSON schema of docs/rigs.md; errors name ``source``, camera and field."""
+    if not isinstance(data, dict):
+        raise RigError(f"{source}: expected a JSON object at the top level")
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise RigError(f"{source}: unknown field(s) {unknown}; allowed: {sorted(_TOP_KEYS)}")
+    if "image_size_hw" not in data or "cameras" not in data:
+        raise RigError(f"{source}: needs 'image_size_hw' [H, W] and 'cameras' [...]")
+    size = data["image_size_hw"]
+    if not (isinstance(size, list) and len(size) == 2 and all(isinstance(v, int) and v > 0 for v in size)):
+        raise RigError(f"{source}.image_size_hw: expected two positive integers [H, W], got {size!r}")
+    cams = data["cameras"]
+    if not isinstance(cams, list) or not cams:
+        raise RigError(f"{source}.cameras: expected a non-empty list of cameras")
+    cameras = tuple(_camera(c, f"{source}: cameras[{i}]") for i, c in enumerate(cams))
+    names = [c.name for c in cameras]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise RigError(f"{source}.cameras: duplicate camera name(s) {dupes}")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name:
+        raise RigError(f"{source}.name: must be a non-empty string")
+    return Rig(name, (size[0], size[1]), cameras)
