@@ -83,7 +83,9 @@ def test_resized_k_projects_to_resampled_pixel(x, y, z, sx, sy):
 def test_crop_k_projects_to_shifted_pixel(x, y, z, left, top):
     p = torch.tensor([[x, y, z]], dtype=torch.float64)
     pix = project(p, K)[0]
-    assert torch.allclose(project(p, crop_intrinsics(K, left, top))[0], pix - torch.tensor([left, top], dtype=torch.float64))
+    assert torch.allclose(
+        project(p, crop_intrinsics(K, left, top))[0], pix - torch.tensor([left, top], dtype=torch.float64)
+    )
 
 
 @given(finite, finite, st.floats(0.5, 80))

@@ -53,7 +53,8 @@ def test_ipm_cell_on_the_ground_samples_the_projected_pixel():
     assert torch.allclose(from_grid, pix, atol=1e-9)
     inside = (pix[:, 0] >= -0.5) & (pix[:, 0] <= SIZE[1] - 0.5) & (pix[:, 1] >= -0.5) & (pix[:, 1] <= SIZE[0] - 0.5)
     assert torch.equal(valid.reshape(-1), inside) and inside.sum() > 300
-    # Hand value: cell centre (x_c, z_c) = (-5 + 5/16, 3 + 13/44) projects to u = 320 + 500 x_c / z_c, v = 240 + 500 * 1.5 / z_c
+    # Hand value: cell centre (x_c, z_c) = (-5 + 5/16, 3 + 13/44) projects to
+    # u = 320 + 500 x_c / z_c, v = 240 + 500 * 1.5 / z_c
     xc, zc = -5 + 5 / 16, 3 + 13 / 44
     assert torch.allclose(pix[0], torch.tensor([320 + 500 * xc / zc, 240 + 750 / zc], dtype=torch.float64))
     # and grid_sample really reads that pixel: an image whose value is its own flat index
@@ -124,8 +125,10 @@ def test_ego_to_camplane_sampling_grid_reads_plane_coordinates(nuscenes_rig):
     rx, rz = plane.res
     interior = (
         valid
-        & (xz[..., 0] > plane.xbound[0] + rx / 2) & (xz[..., 0] < plane.xbound[1] - rx / 2)
-        & (xz[..., 1] > plane.zbound[0] + rz / 2) & (xz[..., 1] < plane.zbound[1] - rz / 2)
+        & (xz[..., 0] > plane.xbound[0] + rx / 2)
+        & (xz[..., 0] < plane.xbound[1] - rx / 2)
+        & (xz[..., 1] > plane.zbound[0] + rz / 2)
+        & (xz[..., 1] < plane.zbound[1] - rz / 2)
     )
     assert interior.sum() > 1000
     assert torch.allclose(read[interior], xz[interior], atol=1e-6)
@@ -149,6 +152,9 @@ def test_float32_mapping_keeps_dtype(nuscenes_rig):
 def test_yaw_rotation_of_a_camera_rotates_its_footprint():
     base = _level_camera(1.5, x=0.0)
     left = base.clone()
-    left[:3, :3] = rotation_from_euler(torch.tensor(math.pi / 2, dtype=torch.float64), torch.tensor(0.0), torch.tensor(0.0)) @ FORWARD_R
+    left[:3, :3] = (
+        rotation_from_euler(torch.tensor(math.pi / 2, dtype=torch.float64), torch.tensor(0.0), torch.tensor(0.0))
+        @ FORWARD_R
+    )
     xz = torch.tensor([[0.0, 10.0]], dtype=torch.float64)
     assert torch.allclose(camplane_to_ego(xz, 1.0, left), torch.tensor([[0.0, 10.0]], dtype=torch.float64), atol=1e-12)

@@ -20,8 +20,16 @@ from bimapper.config.schema import Config
 from bimapper.config.typed import from_data, to_data
 from bimapper.errors import ConfigError
 
-__all__ = ["load_config", "config_from_dict", "parse_override", "apply_overrides", "save_config", "config_to_yaml",
-           "resolve_config_path", "RESOLVED_CONFIG_NAME"]
+__all__ = [
+    "load_config",
+    "config_from_dict",
+    "parse_override",
+    "apply_overrides",
+    "save_config",
+    "config_to_yaml",
+    "resolve_config_path",
+    "RESOLVED_CONFIG_NAME",
+]
 
 RESOLVED_CONFIG_NAME = "config.yaml"
 """File name of the resolved config that every run writes into its output folder."""
@@ -101,8 +109,11 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str,
 
 
 def config_from_dict(data: dict[str, Any], overrides: Iterable[str] = ()) -> Config:
-    """Validate plain data (plus overrides) into a :class:`Config`."""
-    return from_data(Config, apply_overrides(data, overrides))
+    """Validate plain data (plus overrides) into a :class:`Config`.
+
+    The data is laid over the defaults first, so an override can only name keys the schema has.
+    """
+    return from_data(Config, apply_overrides(_merge(to_data(Config()), data), overrides))
 
 
 def load_config(name_or_path: str | Path | None = None, overrides: Iterable[str] = ()) -> Config:

@@ -80,7 +80,7 @@ def from_data(tp: type[T], value: Any, key: str = "") -> T:
             return tuple(from_data(args[0], v, _join(key, i)) for i, v in enumerate(value))  # type: ignore[return-value]
         if len(value) != len(args):
             raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}: {value!r}")
-        return tuple(from_data(a, v, _join(key, i)) for i, (a, v) in enumerate(zip(args, value)))  # type: ignore[return-value]
+        return tuple(from_data(a, v, _join(key, i)) for i, (a, v) in enumerate(zip(args, value, strict=True)))  # type: ignore[return-value]
     if origin is list:
         if not isinstance(value, (list, tuple)):
             raise _fail(key, tp, value)

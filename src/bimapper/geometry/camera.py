@@ -50,11 +50,15 @@ def unproject(pixels: torch.Tensor, depth: torch.Tensor, intrinsics: torch.Tenso
     Returns:
         ``(..., P, 3)`` points with ``project(points, K)`` equal to ``pixels``.
     """
-    rays = torch.cat([pixels, torch.ones_like(pixels[..., :1])], dim=-1) @ torch.linalg.inv(intrinsics).transpose(-1, -2)
+    rays = torch.cat([pixels, torch.ones_like(pixels[..., :1])], dim=-1) @ torch.linalg.inv(intrinsics).transpose(
+        -1, -2
+    )
     return rays * (depth / rays[..., 2]).unsqueeze(-1)
 
 
-def scale_intrinsics(intrinsics: torch.Tensor, scale_x: float | torch.Tensor, scale_y: float | torch.Tensor) -> torch.Tensor:
+def scale_intrinsics(
+    intrinsics: torch.Tensor, scale_x: float | torch.Tensor, scale_y: float | torch.Tensor
+) -> torch.Tensor:
     """K of an image resized by ``scale_x`` along columns and ``scale_y`` along rows.
 
     With pixel centres at integers, ``f' = s f`` and ``c' = s (c + 0.5) - 0.5``.

@@ -105,7 +105,9 @@ class BEVGrid:
             raise ConfigError(f"{what}: sides {self.ny} x {self.nx} must be divisible by {k}")
 
     # ---- coordinates ---------------------------------------------------------------------
-    def cell_centres(self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None) -> torch.Tensor:
+    def cell_centres(
+        self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None
+    ) -> torch.Tensor:
         """``(Y, X, 2)`` ego (x, y) of every cell centre."""
         (x0, _, rx), (y0, _, ry) = self.xbound, self.ybound
         xs = x0 + (torch.arange(self.nx, dtype=dtype, device=device) + 0.5) * rx
@@ -142,9 +144,7 @@ class BEVGrid:
     def ego_T_pix(self, dtype: torch.dtype = torch.float64, device: torch.device | str | None = None) -> torch.Tensor:
         """``(3, 3)`` inverse of :meth:`pix_T_ego`: continuous (col, row, 1) to ego (x, y, 1)."""
         (x0, _, rx), (y0, _, ry) = self.xbound, self.ybound
-        return torch.tensor(
-            [[rx, 0, x0 + 0.5 * rx], [0, ry, y0 + 0.5 * ry], [0, 0, 1]], dtype=dtype, device=device
-        )
+        return torch.tensor([[rx, 0, x0 + 0.5 * rx], [0, ry, y0 + 0.5 * ry], [0, 0, 1]], dtype=dtype, device=device)
 
     def metres_to_grid_sample(self, xy: torch.Tensor) -> torch.Tensor:
         """Ego (x, y) ``(..., 2)`` -> normalised ``grid_sample`` coordinates over this grid
@@ -196,7 +196,9 @@ class CameraPlaneGrid:
         """The same plane and extent rasterised with ``shape = (Xc, Zc)`` cells."""
         return CameraPlaneGrid(self.height, self.xbound, self.zbound, tuple(shape))
 
-    def cell_centres(self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None) -> torch.Tensor:
+    def cell_centres(
+        self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None
+    ) -> torch.Tensor:
         """``(Xc, Zc, 2)`` camera (x_c, z_c) of every cell centre."""
         rx, rz = self.res
         xs = self.xbound[0] + (torch.arange(self.shape[0], dtype=dtype, device=device) + 0.5) * rx
@@ -225,4 +227,9 @@ class CameraPlaneGrid:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-data form for configs and checkpoints (``CameraPlaneGrid(**d)`` rebuilds it)."""
-        return {"height": self.height, "xbound": list(self.xbound), "zbound": list(self.zbound), "shape": list(self.shape)}
+        return {
+            "height": self.height,
+            "xbound": list(self.xbound),
+            "zbound": list(self.zbound),
+            "shape": list(self.shape),
+        }

@@ -144,7 +144,10 @@ def ipm_warp(
     assert intrinsics.shape == (b, n, 3, 3), f"intrinsics {tuple(intrinsics.shape)} != {(b, n, 3, 3)}"
     grid, valid = ipm_sampling_grid(plane, intrinsics.to(images.dtype), (h, w))
     out = F.grid_sample(
-        images.reshape(b * n, c, h, w), grid.reshape(b * n, *plane.shape, 2),
-        mode=mode, padding_mode="zeros", align_corners=False,
+        images.reshape(b * n, c, h, w),
+        grid.reshape(b * n, *plane.shape, 2),
+        mode=mode,
+        padding_mode="zeros",
+        align_corners=False,
     )
     return out.reshape(b, n, c, *plane.shape) * valid.unsqueeze(2).to(images.dtype)

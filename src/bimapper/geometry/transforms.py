@@ -34,9 +34,15 @@ def quaternion_to_rotation(q_wxyz: torch.Tensor) -> torch.Tensor:
     q = q_wxyz / torch.linalg.vector_norm(q_wxyz, dim=-1, keepdim=True)
     w, x, y, z = q.unbind(-1)
     rows = [
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+        1 - 2 * (y * y + z * z),
+        2 * (x * y - w * z),
+        2 * (x * z + w * y),
+        2 * (x * y + w * z),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z - w * x),
+        2 * (x * z - w * y),
+        2 * (y * z + w * x),
+        1 - 2 * (x * x + y * y),
     ]
     return torch.stack(rows, dim=-1).reshape(*q.shape[:-1], 3, 3)
 
@@ -52,9 +58,7 @@ def rotation_to_quaternion(rotation: torch.Tensor) -> torch.Tensor:
     r = rotation
     m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
     # Four candidate magnitudes; the largest is numerically safe to divide by (Shepperd's method).
-    four_sq = torch.stack(
-        [1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], dim=-1
-    )
+    four_sq = torch.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], dim=-1)
     pick = four_sq.argmax(dim=-1, keepdim=True)
     big = 0.5 * torch.sqrt(four_sq.gather(-1, pick).clamp_min(0)).squeeze(-1)
     d = 4 * big
@@ -84,9 +88,15 @@ def rotation_from_euler(yaw: torch.Tensor, pitch: torch.Tensor, roll: torch.Tens
     yaw, pitch, roll = torch.broadcast_tensors(yaw, pitch, roll)
     cy, sy, cp, sp, cr, sr = yaw.cos(), yaw.sin(), pitch.cos(), pitch.sin(), roll.cos(), roll.sin()
     rows = [
-        cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
-        sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
-        -sp, cp * sr, cp * cr,
+        cy * cp,
+        cy * sp * sr - sy * cr,
+        cy * sp * cr + sy * sr,
+        sy * cp,
+        sy * sp * sr + cy * cr,
+        sy * sp * cr - cy * sr,
+        -sp,
+        cp * sr,
+        cp * cr,
     ]
     return torch.stack(rows, dim=-1).reshape(*yaw.shape, 3, 3)
 

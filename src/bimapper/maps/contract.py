@@ -6,7 +6,8 @@ Use it from a test module (needs the ``dev`` extra for pytest)::
 
     class TestMySource(MapSourceContract):
         @pytest.fixture(scope="class")
-        def map_source(self):
+        @classmethod
+        def map_source(cls):
             return build_my_source()
 
 The suite checks the interface against brute force over ``geometries(layer)``: a query returns
@@ -52,7 +53,8 @@ class MapSourceContract:
     """Base class of the shared suite; subclasses provide a ``map_source`` fixture."""
 
     @pytest.fixture(scope="class")
-    def map_source(self) -> MapSource:  # pragma: no cover - overridden
+    @classmethod
+    def map_source(cls) -> MapSource:  # pragma: no cover - overridden
         raise NotImplementedError("a MapSourceContract subclass must define the map_source fixture")
 
     def test_map_id_is_stable_string(self, map_source: MapSource) -> None:

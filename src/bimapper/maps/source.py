@@ -100,10 +100,13 @@ class InMemoryMapSource(MapSource):
             for i, g in enumerate(geoms):
                 if not isinstance(g, BaseGeometry) or g.geom_type not in allowed:
                     raise MapSourceError(
-                        f"map '{map_id}': {layer}[{i}] must be one of {allowed}, got {getattr(g, 'geom_type', type(g).__name__)}"
+                        f"map '{map_id}': {layer}[{i}] must be one of {allowed}, "
+                        f"got {getattr(g, 'geom_type', type(g).__name__)}"
                     )
                 if g.is_empty or not g.is_valid:
-                    raise MapSourceError(f"map '{map_id}': {layer}[{i}] is empty or invalid ({shapely.is_valid_reason(g)})")
+                    raise MapSourceError(
+                        f"map '{map_id}': {layer}[{i}] is empty or invalid ({shapely.is_valid_reason(g)})"
+                    )
             self._records[layer] = list(geoms)
             self._trees[layer] = STRtree(self._records[layer])
         all_geoms = [g for geoms in self._records.values() for g in geoms]

@@ -24,8 +24,15 @@ __all__ = ["Camera", "Rig", "load_rig", "bundled_rigs", "rig_from_dict"]
 
 _TOP_KEYS = {"name", "source", "frames", "image_size_hw", "cameras", "bev_ground_truth", "description"}
 _CAMERA_KEYS = {
-    "name", "intrinsics", "translation", "rotation_wxyz", "ego_R_cam",
-    "yaw_deg", "pitch_deg", "roll_deg", "yaw_deg_of_optical_axis",
+    "name",
+    "intrinsics",
+    "translation",
+    "rotation_wxyz",
+    "ego_R_cam",
+    "yaw_deg",
+    "pitch_deg",
+    "roll_deg",
+    "yaw_deg_of_optical_axis",
 }
 _ORTHO_TOL = 1e-5
 _QUAT_NORM_TOL = 1e-3
@@ -107,9 +114,7 @@ def load_rig(name_or_path: str | Path) -> Rig:
     else:
         path = Path(text)
         if not path.is_file():
-            raise RigError(
-                f"rig '{text}': no such file, and not a bundled rig (bundled: {', '.join(bundled_rigs())})"
-            )
+            raise RigError(f"rig '{text}': no such file, and not a bundled rig (bundled: {', '.join(bundled_rigs())})")
         source, raw = str(path), path.read_text()
     try:
         data = json.loads(raw)
@@ -134,19 +139,21 @@ def _matrix(value: Any, shape: tuple[int, ...], where: str) -> np.ndarray:
 def _camera(entry: Any, where: str) -> Camera:
     if not isinstance(entry, dict):
         raise RigError(f"{where}: expected an object, got {type(entry).__name__}")
-    unknown = sorted(set(entry) - _CAMERA_KEYS)
-    if unknown:
-        raise RigError(f"{where}: unknown field(s) {unknown}; allowed: {sorted(_CAMERA_KEYS)}")
     name = entry.get("name")
     if not isinstance(name, str) or not name:
         raise RigError(f"{where}: 'name' must be a non-empty string")
     where = f"{where} ('{name}')"
+    unknown = sorted(set(entry) - _CAMERA_KEYS)
+    if unknown:
+        raise RigError(f"{where}: unknown field(s) {unknown}; allowed: {sorted(_CAMERA_KEYS)}")
     for key in ("intrinsics", "translation"):
         if key not in entry:
             raise RigError(f"{where}: missing field '{key}'")
     k = _matrix(entry["intrinsics"], (3, 3), f"{where}.intrinsics")
     if k[0, 0] <= 0 or k[1, 1] <= 0 or not np.allclose(k[2], [0, 0, 1]) or k[1, 0] != 0:
-        raise RigError(f"{where}.intrinsics: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0, got {k.tolist()}")
+        raise RigError(
+            f"{where}.intrinsics: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0, got {k.tolist()}"
+        )
     t = _matrix(entry["translation"], (3,), f"{where}.translation")
     rot = _rotation(entry, where)
     ego_T_cam = make_transform(torch.from_numpy(rot), torch.from_numpy(t)).numpy()
@@ -175,7 +182,9 @@ def _rotation(entry: dict, where: str) -> np.ndarray:
         if np.abs(r @ r.T - np.eye(3)).max() > _ORTHO_TOL or np.linalg.det(r) < 0:
             raise RigError(f"{where}.ego_R_cam: not a rotation (orthonormal with determinant +1): {r.tolist()}")
         if rot is not None and np.abs(rot - r).max() > _ORTHO_TOL:
-            raise RigError(f"{where}: rotation_wxyz and ego_R_cam disagree (max difference {np.abs(rot - r).max():.2e})")
+            raise RigError(
+                f"{where}: rotation_wxyz and ego_R_cam disagree (max difference {np.abs(rot - r).max():.2e})"
+            )
         rot = r
     if rot is None:
         raise RigError(f"{where}: give the camera -> ego rotation as 'rotation_wxyz' or 'ego_R_cam'")

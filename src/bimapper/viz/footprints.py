@@ -37,11 +37,17 @@ def plot_camplane_footprints(rig: Rig, bev: BEVGrid, plane: CameraPlaneGrid, pat
         ax.scatter(pts[:, 0], pts[:, 1], s=1, color=colours[i], alpha=0.35, rasterized=True)
         x, y = cam.ego_T_cam[:2, 3]
         dx, dy = cam.ego_T_cam[:2, 2]
-        ax.annotate("", xy=(x + 3 * dx, y + 3 * dy), xytext=(x, y), arrowprops={"arrowstyle": "->", "color": colours[i]})
+        ax.annotate(
+            "", xy=(x + 3 * dx, y + 3 * dy), xytext=(x, y), arrowprops={"arrowstyle": "->", "color": colours[i]}
+        )
         ax.plot([], [], "s", color=colours[i], label=f"{cam.name} ({seen[i].float().mean():.0%} seen)")
     ax.add_patch(plt.Rectangle((-1.0, -0.95), 4.9, 1.9, color="0.3", alpha=0.6))
-    ax.set(xlabel="ego x (m, forward)", ylabel="ego y (m, left)", aspect="equal",
-           title=f"{rig.name}: camera planes y_c = {plane.height:g} m, x_c {plane.xbound}, z_c {plane.zbound}")
+    ax.set(
+        xlabel="ego x (m, forward)",
+        ylabel="ego y (m, left)",
+        aspect="equal",
+        title=f"{rig.name}: camera planes y_c = {plane.height:g} m, x_c {plane.xbound}, z_c {plane.zbound}",
+    )
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, markerscale=2)
     fig.tight_layout()
     path = Path(path)

@@ -9,9 +9,15 @@ from bimapper.config import Config, load_config
 
 def add_config_arguments(parser: argparse.ArgumentParser, required: bool = False) -> None:
     """``--config NAME|PATH`` and repeatable ``--set key=value``."""
-    parser.add_argument("--config", required=required, help="config file or name under configs/ (default: built-in defaults)")
     parser.add_argument(
-        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        "--config", required=required, help="config file or name under configs/ (default: built-in defaults)"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
         help="override a config value, e.g. --set grid.xbound=[-30,30,0.3] (repeatable)",
     )
 

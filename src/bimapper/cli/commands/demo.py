@@ -34,18 +34,26 @@ def run(args: argparse.Namespace) -> int:
     classes = get_class_set(cfg.data.classes)
     print(f"bimapper {__version__} - config '{cfg.name}'")
     print(f"  dataset      {cfg.data.dataset}, classes {list(classes.names)}")
-    print(f"  rig          {rig.name}: {len(rig)} cameras, model input {rig.image_size_hw[1]} x {rig.image_size_hw[0]} px")
-    print(f"  BEV grid     {bev.shape[0]} x {bev.shape[1]} cells (Y x X) at {bev.res[0]:g} x {bev.res[1]:g} m, "
-          f"x {bev.xbound[:2]}, y {bev.ybound[:2]}")
+    print(
+        f"  rig          {rig.name}: {len(rig)} cameras, model input {rig.image_size_hw[1]} x {rig.image_size_hw[0]} px"
+    )
+    print(
+        f"  BEV grid     {bev.shape[0]} x {bev.shape[1]} cells (Y x X) at {bev.res[0]:g} x {bev.res[1]:g} m, "
+        f"x {bev.xbound[:2]}, y {bev.ybound[:2]}"
+    )
     print(f"  model grids  intermediate {bev.scaled(2).shape}, GV MLP {bev.scaled(4).shape}")
-    print(f"  camera plane y_c = {ipm.height:g} m, x_c {ipm.xbound}, z_c {ipm.zbound}: "
-          f"IPM {ipm.shape}, ASL {asl.shape}")
+    print(
+        f"  camera plane y_c = {ipm.height:g} m, x_c {ipm.xbound}, z_c {ipm.zbound}: IPM {ipm.shape}, ASL {asl.shape}"
+    )
     xy, seen = camplane_coverage(rig, asl)
     print("  camera-plane cells seen by each camera (ASL grid) and their ego footprint:")
     for i, cam in enumerate(rig.cameras):
         pts = xy[i][seen[i]]
-        span = (f"x [{pts[:, 0].min():6.1f}, {pts[:, 0].max():6.1f}] y [{pts[:, 1].min():6.1f}, {pts[:, 1].max():6.1f}] m"
-                if len(pts) else "none")
+        span = (
+            f"x [{pts[:, 0].min():6.1f}, {pts[:, 0].max():6.1f}] y [{pts[:, 1].min():6.1f}, {pts[:, 1].max():6.1f}] m"
+            if len(pts)
+            else "none"
+        )
         print(f"    {cam.name:<18}{seen[i].float().mean():6.1%}  {span}")
     config_path = save_config(cfg, out)
     picture = plot_camplane_footprints(rig, bev, ipm.with_shape((64, 176)), out / "camera_planes.png")

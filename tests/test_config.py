@@ -1,0 +1,96 @@
+import pytest
+
+from bimapper.config import (
+    Config,
+    config_from_dict,
+    config_to_yaml,
+    load_config,
+    parse_override,
+    resolve_config_path,
+    save_config,
+)
+from bimapper.errors import ConfigError
+
+
+def test_defaults_are_the_paper_configuration():
+    cfg = load_config()
+    assert cfg.grid.build().shape == (200, 400)
+    assert cfg.camplane.ipm_grid().shape == (128, 352) and cfg.camplane.asl_grid().shape == (32, 88)
+    assert cfg.data.rig == "nuscenes-n015" and cfg.data.classes == "nuscenes-map"
+
+
+def test_file_with_base_and_overrides(tmp_path):
+    (tmp_path / "base.yaml").write_text("name: base\ndata:\n  rig: cam2bev-1_FRLR\n  image_size_hw: [256, 512]\n")
+    (tmp_path / "exp.yaml").write_text("base: base.yaml\nname: exp\ndata:\n  classes: cam2bev\n")
+    cfg = load_config(tmp_path / "exp.yaml", ["grid.xbound=[-30, 30, 0.25]", "camplane.height=1.5", "seed=7"])
+    assert cfg.name == "exp" and cfg.seed == 7
+    assert cfg.data.rig == "cam2bev-1_FRLR" and cfg.data.classes == "cam2bev"  # merged, not replaced
+    assert cfg.data.image_size_hw == (256, 512)
+    assert cfg.grid.build().shape == (200, 240) and cfg.camplane.height == 1.5
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["data.rgi=x"], r"data\.rgi: unknown key; keys here: dataset, root, rig"),
+        (["model.fusion.lv_weight=0.1"], r"^model: unknown key"),
+        (["seed=1.5"], r"seed: expected int, got 1\.5"),
+        (["camplane.height=high"], r"camplane\.height: expected float, got 'high'"),
+        (["data.dataset=kitti"], r"data\.dataset: expected one of 'synthetic', 'nuscenes', 'cam2bev'"),
+        (["data.image_size_hw=[128]"], r"data\.image_size_hw: expected 2 values"),
+        (["data.image_size_hw=[128, 35.5]"], r"data\.image_size_hw\[1\]: expected int"),
+        (["grid.xbound=[-30, 30, 0.7]"], r"grid\.xbound: extent 60 m is not a whole number"),
+        (["grid.xbound=[-30, 30, 0.6]"], r"grid.*divisible by 8"),
+        (["data.classes=kitti"], r"data\.classes: unknown class set 'kitti'"),
+        (["seed.x=1"], r"'seed' is a value, not a section"),
+        (["seed"], r"expected dotted\.key=value"),
+    ],
+)
+def test_bad_values_name_the_key(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_config(None, overrides)
+
+
+def test_booleans_and_numbers_are_not_confused():
+    with pytest.raises(ConfigError, match="seed: expected int, got True"):
+        config_from_dict({"seed": True})
+    assert config_from_dict({"camplane": {"height": 2}}).camplane.height == 2.0  # int is a fine float
+
+
+def test_saved_config_loads_back_equal(tmp_path):
+    cfg = load_config(None, ["name=saved", "grid.ybound=[-15, 15, 0.125]", "data.root=/data/nuscenes"])
+    path = save_config(cfg, tmp_path / "run")
+    assert path.name == "config.yaml"
+    again = load_config(path)
+    assert again == cfg
+    assert config_to_yaml(again) == path.read_text()
+    assert isinstance(again, Config)
+
+
+def test_file_errors_name_the_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("data: [unclosed\n")
+    with pytest.raises(ConfigError, match="bad.yaml: not valid YAML"):
+        load_config(bad)
+    loop = tmp_path / "loop.yaml"
+    loop.write_text("base: loop.yaml\n")
+    with pytest.raises(ConfigError, match="loops back"):
+        load_config(loop)
+    listy = tmp_path / "list.yaml"
+    listy.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="list.yaml: expected a mapping"):
+        load_config(listy)
+    with pytest.raises(ConfigError, match="config 'nope': no such file"):
+        resolve_config_path("nope")
+
+
+def test_named_configs_resolve_and_validate():
+    path = resolve_config_path("synthetic-demo")
+    assert path.name == "synthetic-demo.yaml"
+    assert load_config("synthetic-demo").data.dataset == "synthetic"
+
+
+def test_override_values_are_yaml():
+    assert parse_override("a.b=[1, 2]") == (["a", "b"], [1, 2])
+    assert parse_override("x=true") == (["x"], True)
+    assert parse_override("x=null") == (["x"], None)
