@@ -10,10 +10,33 @@ from bimapper.config.io import (
     resolve_config_path,
     save_config,
 )
-from bimapper.config.schema import CamPlaneConfig, Config, DataConfig, GridConfig
+from bimapper.config.schema import (
+    AMLConfig,
+    ASLConfig,
+    CamPlaneConfig,
+    Config,
+    DataConfig,
+    DecoderConfig,
+    EncoderConfig,
+    FusionConfig,
+    GridConfig,
+    GVConfig,
+    LossConfig,
+    LVConfig,
+    ModelConfig,
+)
 from bimapper.config.typed import from_data, to_data
 
 __all__ = [
+    "AMLConfig",
+    "ASLConfig",
+    "DecoderConfig",
+    "EncoderConfig",
+    "FusionConfig",
+    "GVConfig",
+    "LVConfig",
+    "LossConfig",
+    "ModelConfig",
     "RESOLVED_CONFIG_NAME",
     "CamPlaneConfig",
     "Config",

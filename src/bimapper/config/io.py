@@ -1,7 +1,8 @@
 """Loading, overriding and saving configs.
 
-A config file is YAML under ``configs/``; it may name a ``base:`` file (relative to itself) whose
-values it overrides. Command-line overrides are dotted ``key=value`` pairs whose value is read as
+A config file is YAML under ``configs/``; it may name a ``base:`` file (relative to itself) or a
+package preset (``base: preset:tiny-cpu``) whose values it overrides. ``preset:NAME`` also works
+wherever a config file is asked for. Command-line overrides are dotted ``key=value`` pairs whose value is read as
 YAML (``model.fusion.lv_weight=0.1``, ``grid.xbound=[-30,30,0.3]``). The result is validated
 into :class:`~bimapper.config.schema.Config`: unknown keys and wrong types are errors naming the
 dotted key.
@@ -37,6 +38,15 @@ RESOLVED_CONFIG_NAME = "config.yaml"
 _SOURCE_CONFIGS = Path(__file__).resolve().parents[3] / "configs"  # the checkout's configs/ (editable installs)
 
 
+_PRESET = "preset:"
+
+
+def _preset(name: str) -> dict[str, Any]:
+    from bimapper.config.presets import PRESETS
+
+    return copy.deepcopy(PRESETS.get(name[len(_PRESET) :]))
+
+
 def resolve_config_path(name_or_path: str | Path) -> Path:
     """A config file path, or a name looked up as ``configs/<name>.yaml`` (cwd, then the checkout)."""
     path = Path(name_or_path)
@@ -66,7 +76,9 @@ def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     if base is None:
         return data
     if not isinstance(base, str):
-        raise ConfigError(f"{path}: 'base' must be a file name, got {base!r}")
+        raise ConfigError(f"{path}: 'base' must be a file name or preset:NAME, got {base!r}")
+    if base.startswith(_PRESET):
+        return _merge(_preset(base), data)
     return _merge(_read_yaml(path.parent / base, (*chain, path)), data)
 
 
@@ -118,7 +130,12 @@ def config_from_dict(data: dict[str, Any], overrides: Iterable[str] = ()) -> Con
 
 def load_config(name_or_path: str | Path | None = None, overrides: Iterable[str] = ()) -> Config:
     """Load a config file (or the defaults when None), apply overrides, validate."""
-    data = {} if name_or_path is None else _read_yaml(resolve_config_path(name_or_path))
+    if name_or_path is None:
+        data: dict[str, Any] = {}
+    elif str(name_or_path).startswith(_PRESET):
+        data = _preset(str(name_or_path))
+    else:
+        data = _read_yaml(resolve_config_path(name_or_path))
     return config_from_dict(data, overrides)
 
 

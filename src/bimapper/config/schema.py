@@ -14,7 +14,21 @@ from bimapper.data.classes import CLASS_SETS
 from bimapper.errors import ConfigError
 from bimapper.geometry import BEVGrid, CameraPlaneGrid
 
-__all__ = ["Config", "DataConfig", "GridConfig", "CamPlaneConfig"]
+__all__ = [
+    "AMLConfig",
+    "ASLConfig",
+    "CamPlaneConfig",
+    "Config",
+    "DataConfig",
+    "DecoderConfig",
+    "EncoderConfig",
+    "FusionConfig",
+    "GVConfig",
+    "GridConfig",
+    "LVConfig",
+    "LossConfig",
+    "ModelConfig",
+]
 
 
 @dataclass
@@ -80,6 +94,96 @@ class DataConfig:
 
 
 @dataclass
+class EncoderConfig:
+    """Image encoder of one stream (timm, ``features_only``)."""
+
+    name: str = "efficientnet_b0"
+    pretrained: bool = False  # ImageNet weights: from weights_path, else the timm / Hugging Face cache
+    weights_path: str | None = None  # a local timm state dict (.pth / .safetensors) for pretrained
+
+
+@dataclass
+class GVConfig:
+    """Global-view stream: one MLP per camera, flattened 1/16 feature map -> GV grid (grid / 4)."""
+
+    hidden: int | None = None  # hidden width; None = the GV grid's cell count (paper: 5000)
+    second_relu: bool = False  # the released code's ReLU after the second layer (paper Eq. 2 has none)
+
+
+@dataclass
+class LVConfig:
+    """Local-view stream: IPM onto each camera's plane, encoder, per-camera U-Net, merge to ego."""
+
+    ipm_sample_shape: tuple[int, int] | None = None  # sample IPM finer (paper: 400 x 800), then area-downsample
+    dropout: float = 0.1  # dropout of the U-Net's 1/16 1x1 convs
+    merge: Literal["valid_max", "reference"] = "valid_max"  # reference: max including zeros (released code)
+
+
+@dataclass
+class ASLConfig:
+    """Across-Space Loss head on the LV camera-plane features."""
+
+    enabled: bool = True  # off: no ASL head, no re-injection, no camera-plane logits
+
+
+@dataclass
+class AMLConfig:
+    """Asynchronous mutual learning between the streams' foreground/background heads."""
+
+    mode: Literal["off", "lv_teacher", "gv_teacher", "synchronous", "asynchronous"] = "asynchronous"
+    start_epoch: int = 5  # asynchronous: GV also teaches LV from this 0-based epoch
+    loss: Literal["ce", "kl", "l2", "reference"] = "ce"
+    lv_teacher: Literal["head", "asl"] = "head"  # asl: LV teacher = merged foreground ASL probability
+    foreground: tuple[str, ...] | None = None  # class names; None = the class set's foreground
+
+    def validate(self, key: str) -> None:
+        if self.start_epoch < 0:
+            raise ConfigError(f"{key}.start_epoch: must be >= 0, got {self.start_epoch}")
+
+
+@dataclass
+class FusionConfig:
+    """How the two streams' ego features are combined before the BEV decoder."""
+
+    mode: Literal["sum", "concat"] = "sum"
+    gv_weight: float = 1.0
+    lv_weight: float = 0.1
+
+
+@dataclass
+class DecoderConfig:
+    """ResNet-18-style BEV decoder widths (stem + layers 1-3, then the up path)."""
+
+    widths: tuple[int, int, int] = (64, 128, 256)
+    up_channels: tuple[int, int] = (256, 128)
+
+
+@dataclass
+class ModelConfig:
+    """The network. ``name`` picks a registered model (``bimapper``, ``gv_only``, ``lv_only``)."""
+
+    name: str = "bimapper"
+    channels: int = 64  # feature width C of both streams
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    gv: GVConfig = field(default_factory=GVConfig)
+    lv: LVConfig = field(default_factory=LVConfig)
+    asl: ASLConfig = field(default_factory=ASLConfig)
+    aml: AMLConfig = field(default_factory=AMLConfig)
+    fusion: FusionConfig = field(default_factory=FusionConfig)
+    decoder: DecoderConfig = field(default_factory=DecoderConfig)
+
+
+@dataclass
+class LossConfig:
+    """Loss terms and weights (SPEC section 5)."""
+
+    bev_pos_weight: float = 2.13  # BCE pos_weight on every BEV channel
+    asl_type: Literal["ce", "bce"] = "ce"  # bce: the released code's form
+    asl_weight: float = 1.0
+    aml_weight: float = 0.1
+
+
+@dataclass
 class Config:
     """The root of the tree: one experiment."""
 
@@ -88,3 +192,5 @@ class Config:
     data: DataConfig = field(default_factory=DataConfig)
     grid: GridConfig = field(default_factory=GridConfig)
     camplane: CamPlaneConfig = field(default_factory=CamPlaneConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    loss: LossConfig = field(default_factory=LossConfig)

@@ -1,0 +1,27 @@
+"""Named config presets shipped with the package (usable as ``--config preset:NAME`` or as a
+``base: preset:NAME`` in a YAML file). Each is plain data laid over the defaults."""
+
+from __future__ import annotations
+
+from bimapper.registry import Registry
+
+__all__ = ["PRESETS"]
+
+PRESETS: Registry[dict] = Registry("config preset")
+
+# The paper / nuScenes configuration is the schema's defaults.
+PRESETS.register("paper", {"name": "paper"})
+
+# A tiny CPU model: 6 cameras at 64 x 192, IPM 64 x 192, C = 32, BEV 96 x 192 over 60 x 30 m
+# (0.3125 m), so the GV grid is 24 x 48 and the camera-plane feature maps 16 x 48. The decoder
+# widths are scaled with C (the paper decoder's 256 / 128 up path dominates CPU time otherwise).
+PRESETS.register(
+    "tiny-cpu",
+    {
+        "name": "tiny-cpu",
+        "data": {"image_size_hw": [64, 192]},
+        "grid": {"xbound": [-30.0, 30.0, 0.3125], "ybound": [-15.0, 15.0, 0.3125]},
+        "camplane": {"ipm_shape": [64, 192], "asl_shape": [16, 48]},
+        "model": {"channels": 32, "decoder": {"widths": [32, 64, 128], "up_channels": [64, 32]}},
+    },
+)

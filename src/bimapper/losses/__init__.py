@@ -1,0 +1,33 @@
+"""Losses: BEV BCE, the Across-Space Loss and asynchronous mutual learning, combined per config."""
+
+from __future__ import annotations
+
+import torch
+
+from bimapper.config import Config
+from bimapper.losses.aml import aml_losses, aml_schedule, mutual_loss
+from bimapper.losses.terms import asl_loss, bev_bce
+
+__all__ = ["aml_losses", "aml_schedule", "asl_loss", "bev_bce", "compute_losses", "mutual_loss"]
+
+
+def compute_losses(outputs: dict[str, torch.Tensor], batch: dict, epoch: int, cfg: Config) -> dict[str, torch.Tensor]:
+    """Every loss term by name plus ``loss``, their weighted sum (SPEC section 5).
+
+    Terms: ``bev`` always; ``asl`` when the model has camera-plane logits and the batch has targets;
+    ``aml_lv_to_gv`` / ``aml_gv_to_lv`` per the AML schedule at ``epoch`` (0-based).
+    """
+    lc = cfg.loss
+    terms = {"bev": bev_bce(outputs["bev_logits"], batch["bev_gt"], batch.get("bev_valid"), lc.bev_pos_weight)}
+    total = terms["bev"]
+    if "camplane_logits" in outputs and "camplane_gt" in batch:
+        terms["asl"] = asl_loss(
+            outputs["camplane_logits"], batch["camplane_gt"], batch.get("camplane_valid"), lc.asl_type
+        )
+        total = total + lc.asl_weight * terms["asl"]
+    if "aml_gv_logits" in outputs:
+        for name, value in aml_losses(outputs, epoch, cfg.model.aml).items():
+            terms[name] = value
+            total = total + lc.aml_weight * value
+    terms["loss"] = total
+    return terms
