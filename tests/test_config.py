@@ -33,7 +33,8 @@ def test_file_with_base_and_overrides(tmp_path):
     ("overrides", "message"),
     [
         (["data.rgi=x"], r"data\.rgi: unknown key; keys here: dataset, root, rig"),
-        (["model.fusion.lv_weight=0.1"], r"^model: unknown key"),
+        (["model.fusion.lv_wieght=0.1"], r"^model\.fusion\.lv_wieght: unknown key; keys here: mode, gv_weight"),
+        (["nonsense.x=1"], r"^nonsense: unknown key"),
         (["seed=1.5"], r"seed: expected int, got 1\.5"),
         (["camplane.height=high"], r"camplane\.height: expected float, got 'high'"),
         (["data.dataset=kitti"], r"data\.dataset: expected one of 'synthetic', 'nuscenes', 'cam2bev'"),
@@ -94,3 +95,11 @@ def test_override_values_are_yaml():
     assert parse_override("a.b=[1, 2]") == (["a", "b"], [1, 2])
     assert parse_override("x=true") == (["x"], True)
     assert parse_override("x=null") == (["x"], None)
+
+
+def test_yaml_off_is_a_string_not_false(tmp_path):
+    assert load_config(None, ["model.aml.mode=off"]).model.aml.mode == "off"
+    (tmp_path / "c.yaml").write_text("model:\n  aml:\n    mode: off\n  asl:\n    enabled: false\n")
+    cfg = load_config(tmp_path / "c.yaml")
+    assert cfg.model.aml.mode == "off" and cfg.model.asl.enabled is False
+    assert parse_override("x=yes") == (["x"], "yes")

@@ -64,6 +64,8 @@ def check_model_config(cfg: Config, streams: tuple[str, ...]) -> None:
         raise ConfigError(f"model.aml.mode: '{aml.mode}' needs both streams; model '{cfg.model.name}' has {streams}")
     if aml.mode != "off" and aml.lv_teacher == "asl" and not cfg.model.asl.enabled:
         raise ConfigError("model.aml.lv_teacher: 'asl' needs model.asl.enabled = true")
+    if aml.mode != "off":
+        aml_foreground(cfg, get_class_set(cfg.data.classes))  # names must exist in the class set
     if cfg.model.channels < 1:
         raise ConfigError(f"model.channels: must be positive, got {cfg.model.channels}")
 

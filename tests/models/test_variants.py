@@ -1,0 +1,106 @@
+"""Registry variants, ablation switches, size rules and pretrained weights."""
+
+import pathlib
+
+import pytest
+import timm
+import torch
+
+from bimapper.config import load_config
+from bimapper.data.random_batch import random_batch
+from bimapper.errors import ConfigError
+from bimapper.models import MODELS, WeightsUnavailableError, build_model
+
+TINY = "tiny-cpu"
+
+
+def _run(*overrides):
+    cfg = load_config(TINY, list(overrides))
+    model = build_model(cfg).eval()
+    with torch.no_grad():
+        return model, model(random_batch(cfg, 1, targets=False))
+
+
+def test_registry_names():
+    assert MODELS.names() == ["bimapper", "gv_only", "lv_only"]
+
+
+def test_gv_only_and_lv_only_outputs():
+    model, out = _run("model.name=gv_only", "model.aml.mode=off")
+    assert set(out) == {"gv_bev", "bev_logits"} and not hasattr(model, "lv")
+    model, out = _run("model.name=lv_only", "model.aml.mode=off")
+    assert {"lv_bev", "camplane_logits", "bev_logits"} <= set(out) and not hasattr(model, "gv")
+
+
+def test_asl_off_removes_head_and_logits():
+    model, out = _run("model.asl.enabled=false")
+    assert "camplane_logits" not in out and model.lv.asl_head is None and model.lv.reinject is None
+
+
+def test_aml_off_removes_heads():
+    model, out = _run("model.aml.mode=off")
+    assert "aml_gv_logits" not in out and not hasattr(model, "aml_gv_head")
+
+
+def test_asl_teacher_output_is_a_probability():
+    _, out = _run("model.aml.lv_teacher=asl")
+    p = out["lv_asl_fg_prob"]
+    assert p.shape == (1, 1, 48, 96) and p.min() >= 0 and p.max() <= 1
+
+
+def test_fusion_concat_and_weights_change_the_output():
+    torch.manual_seed(0)
+    _, out_sum = _run()
+    torch.manual_seed(0)
+    _, out_lv0 = _run("model.fusion.lv_weight=0.0")
+    assert not torch.equal(out_sum["bev_logits"], out_lv0["bev_logits"])
+    model, out = _run("model.fusion.mode=concat")
+    assert model.merge[0].in_channels == 64 and out["bev_logits"].shape == (1, 4, 96, 192)
+
+
+def test_reference_switches_build():
+    _, out = _run("model.gv.second_relu=true", "model.lv.merge=reference", "model.lv.ipm_sample_shape=[128, 384]")
+    assert out["gv_bev"].min() >= 0  # the released code's second ReLU keeps GV features non-negative
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (["data.image_size_hw=[64, 200]"], r"data\.image_size_hw: sides must be divisible by 32"),
+        (["camplane.ipm_shape=[64, 200]", "camplane.asl_shape=[16, 50]"], r"camplane\.ipm_shape: sides must be"),
+        (["camplane.asl_shape=[32, 88]"], r"camplane\.asl_shape: must be camplane\.ipm_shape / 4 = \[16, 48\]"),
+        (["model.name=gv_only"], r"model\.aml\.mode: 'asynchronous' needs both streams"),
+        (["model.aml.lv_teacher=asl", "model.asl.enabled=false"], r"model\.aml\.lv_teacher: 'asl' needs"),
+        (["model.name=lss"], r"model\.name: unknown model 'lss'; known: bimapper, gv_only, lv_only"),
+        (["model.aml.foreground=[road]"], r"model\.aml\.foreground: class set 'nuscenes-map' has no class 'road'"),
+    ],
+)
+def test_size_rules_and_switch_errors_name_the_key(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        build_model(load_config(TINY, overrides))
+
+
+def test_pretrained_from_a_local_file(tmp_path):
+    reference = timm.create_model("efficientnet_b0")
+    path = tmp_path / "effb0.pth"
+    torch.save(reference.state_dict(), path)
+    model = build_model(load_config(TINY, ["model.encoder.pretrained=true", f"model.encoder.weights_path={path}"]))
+    for stream in (model.gv, model.lv):
+        assert torch.equal(stream.encoder.trunk.conv_stem.weight, reference.conv_stem.weight)
+
+
+def test_pretrained_unavailable_is_a_clear_error(tmp_path, monkeypatch):
+    missing = tmp_path / "nope.pth"
+    with pytest.raises(WeightsUnavailableError, match=r"model\.encoder\.weights_path: no such file .*nope\.pth"):
+        build_model(load_config(TINY, ["model.encoder.pretrained=true", f"model.encoder.weights_path={missing}"]))
+    import huggingface_hub.constants
+
+    monkeypatch.setattr(huggingface_hub.constants, "HF_HUB_OFFLINE", True)
+    with pytest.raises(WeightsUnavailableError, match=r"could not be loaded.*Supply them with model\.encoder"):
+        build_model(load_config(TINY, ["model.encoder.pretrained=true"]))
+
+
+def test_no_cuda_calls_in_the_package():
+    src = pathlib.Path(__file__).resolve().parents[2] / "src" / "bimapper"
+    offenders = [str(p) for p in src.rglob("*.py") if ".cuda(" in p.read_text()]
+    assert offenders == []
