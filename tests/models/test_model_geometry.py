@@ -6,8 +6,8 @@ import torch
 
 from bimapper.config import load_config
 from bimapper.geometry import BEVGrid, CameraPlaneGrid, camplane_to_ego
-from bimapper.models.lv import ipm_images, merge_to_ego
 from bimapper.models import build_model
+from bimapper.models.lv import ipm_images, merge_to_ego
 
 
 def _checker(h: int, w: int, square: int = 7) -> np.ndarray:
