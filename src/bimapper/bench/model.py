@@ -1,0 +1,95 @@
+"""Model size, MACs and CPU/GPU timing for a config (docs/MODEL.md, docs/PERFORMANCE.md)."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+import torch
+from torch import nn
+from torch.utils.flop_counter import FlopCounterMode
+
+from bimapper.config import Config
+from bimapper.data.batch import to_device
+from bimapper.data.random_batch import random_batch
+from bimapper.losses import compute_losses
+from bimapper.models import build_model
+
+__all__ = ["parameter_table", "count_macs", "time_model", "model_report"]
+
+
+def parameter_table(model: nn.Module, depth: int = 2) -> list[tuple[str, int]]:
+    """``(module path, parameters)`` for every module down to ``depth`` levels, in definition order."""
+    rows = []
+    for name, module in model.named_modules():
+        if name and name.count(".") < depth and not name.rsplit(".", 1)[-1].isdigit():
+            rows.append((name, sum(p.numel() for p in module.parameters())))
+    return rows
+
+
+def count_macs(model: nn.Module, batch: dict, depth: int = 2) -> dict[str, float]:
+    """Multiply-accumulates per module for one forward of ``batch`` (``torch.utils.flop_counter``: FLOPs / 2)."""
+    counter = FlopCounterMode(display=False, depth=depth + 1)
+    with torch.no_grad(), counter:
+        model(batch)
+    counts = counter.get_flop_counts()
+    root = type(model).__name__
+    out = {"total": counter.get_total_flops() / 2}
+    for key, ops in counts.items():
+        if key.startswith(root + ".") and key.count(".") <= depth:
+            out[key[len(root) + 1 :]] = sum(ops.values()) / 2
+    return out
+
+
+def _median_seconds(fn: Callable[[], None], repeats: int, warmup: int, sync: Callable[[], None]) -> list[float]:
+    for _ in range(warmup):
+        fn()
+    sync()
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        sync()
+        times.append(time.perf_counter() - start)
+    return times
+
+
+def time_model(cfg: Config, device: str = "cpu", batch_size: int = 1, repeats: int = 10, warmup: int = 2,
+               train: bool = True) -> dict[str, float]:
+    """Median forward latency (eval, no grad) and training-step time (forward, losses, backward, Adam)."""
+    dev = torch.device(device)
+    model = build_model(cfg).to(dev)
+    batch = to_device(random_batch(cfg, batch_size), dev)
+    sync = torch.cuda.synchronize if dev.type == "cuda" else (lambda: None)
+    amp = torch.autocast(dev.type, dtype=torch.bfloat16, enabled=dev.type == "cuda")
+    model.eval()
+
+    def forward() -> None:
+        with torch.no_grad(), amp:
+            model(batch)
+
+    result = {"forward_s": statistics.median(_median_seconds(forward, repeats, warmup, sync))}
+    if train:
+        model.train()
+        opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+
+        def step() -> None:
+            opt.zero_grad(set_to_none=True)
+            with amp:
+                loss = compute_losses(model(batch), batch, epoch=cfg.model.aml.start_epoch, cfg=cfg)["loss"]
+            loss.backward()
+            opt.step()
+
+        result["train_step_s"] = statistics.median(_median_seconds(step, repeats, warmup, sync))
+    return result
+
+
+def model_report(cfg: Config) -> dict:
+    """Parameters per module, trainable total and MACs per sample for ``cfg`` (on the CPU)."""
+    model = build_model(cfg).eval()
+    return {
+        "parameters": parameter_table(model),
+        "total_parameters": sum(p.numel() for p in model.parameters() if p.requires_grad),
+        "macs": count_macs(model, random_batch(cfg, 1, targets=False)),
+    }

@@ -1,0 +1,49 @@
+"""``bimapper bench``: model size, MACs and timing for a config (figures for docs/PERFORMANCE.md)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+
+import torch
+
+from bimapper.bench import model_report, time_model
+from bimapper.cli.app import command
+from bimapper.cli.commands.common import add_config_arguments, config_from_args
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("what", choices=["model"], help="what to benchmark")
+    add_config_arguments(parser)
+    parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
+    parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
+    parser.add_argument("--batch-size", type=int, default=1)
+    parser.add_argument("--repeats", type=int, default=10, help="timed runs; the median is reported")
+    parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--no-train", action="store_true", help="time the forward only")
+    parser.add_argument("--json", help="also write the figures to this JSON file")
+
+
+@command("bench", "Benchmark the model of a config: parameters, MACs, forward and training-step time", _arguments)
+def run(args: argparse.Namespace) -> int:
+    torch.set_num_threads(args.threads)
+    cfg = config_from_args(args)
+    report = model_report(cfg)
+    print(f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
+          f"{args.threads} threads, device {args.device}")
+    print(f"{'module':<28}{'parameters':>14}{'GMAC/sample':>14}")
+    for name, count in report["parameters"]:
+        macs = report["macs"].get(name, 0.0)
+        print(f"{name:<28}{count / 1e6:>13.3f}M{macs / 1e9:>14.3f}")
+    print(f"{'total (trainable)':<28}{report['total_parameters'] / 1e6:>13.3f}M{report['macs']['total'] / 1e9:>14.3f}")
+    timing = time_model(cfg, args.device, args.batch_size, args.repeats, args.warmup, train=not args.no_train)
+    line = f"batch {args.batch_size}: forward median {timing['forward_s'] * 1e3:.1f} ms"
+    if "train_step_s" in timing:
+        line += f", training step median {timing['train_step_s'] * 1e3:.1f} ms"
+    print(line + f" (median of {args.repeats} after {args.warmup} warm-up)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"config": cfg.name, "threads": args.threads, "device": args.device, **timing,
+                       "total_parameters": report["total_parameters"], "macs": report["macs"]["total"]}, f, indent=2)
+    return 0
