@@ -45,3 +45,15 @@ def test_demo_writes_config_and_picture(capsys, tmp_path):
     assert "cam2bev-1_FRLR: 4 cameras" in text and "BEV grid     200 x 400" in text
     assert load_config(out / "config.yaml").data.rig == "cam2bev-1_FRLR"
     assert (out / "camera_planes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_bench_model_reports_parameters_macs_and_times(capsys, tmp_path):
+    out = tmp_path / "bench.json"
+    args = ["bench", "model", "--config", "tiny-cpu", "--repeats", "1", "--warmup", "0", "--json", str(out)]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "gv.fc2" in text and "total (trainable)" in text and "training step median" in text
+    import json
+
+    figures = json.loads(out.read_text())
+    assert figures["total_parameters"] > 1e6 and figures["macs"] > 1e9 and figures["forward_s"] > 0

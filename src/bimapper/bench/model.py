@@ -55,8 +55,9 @@ def _median_seconds(fn: Callable[[], None], repeats: int, warmup: int, sync: Cal
     return times
 
 
-def time_model(cfg: Config, device: str = "cpu", batch_size: int = 1, repeats: int = 10, warmup: int = 2,
-               train: bool = True) -> dict[str, float]:
+def time_model(
+    cfg: Config, device: str = "cpu", batch_size: int = 1, repeats: int = 10, warmup: int = 2, train: bool = True
+) -> dict[str, float]:
     """Median forward latency (eval, no grad) and training-step time (forward, losses, backward, Adam)."""
     dev = torch.device(device)
     model = build_model(cfg).to(dev)

@@ -30,8 +30,10 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     cfg = config_from_args(args)
     report = model_report(cfg)
-    print(f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
-          f"{args.threads} threads, device {args.device}")
+    print(
+        f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
+        f"{args.threads} threads, device {args.device}"
+    )
     print(f"{'module':<28}{'parameters':>14}{'GMAC/sample':>14}")
     for name, count in report["parameters"]:
         macs = report["macs"].get(name, 0.0)
@@ -44,6 +46,16 @@ def run(args: argparse.Namespace) -> int:
     print(line + f" (median of {args.repeats} after {args.warmup} warm-up)")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"config": cfg.name, "threads": args.threads, "device": args.device, **timing,
-                       "total_parameters": report["total_parameters"], "macs": report["macs"]["total"]}, f, indent=2)
+            json.dump(
+                {
+                    "config": cfg.name,
+                    "threads": args.threads,
+                    "device": args.device,
+                    **timing,
+                    "total_parameters": report["total_parameters"],
+                    "macs": report["macs"]["total"],
+                },
+                f,
+                indent=2,
+            )
     return 0
