@@ -24,6 +24,7 @@ from bimapper.config.schema import (
     LossConfig,
     LVConfig,
     ModelConfig,
+    SyntheticConfig,
 )
 from bimapper.config.typed import from_data, to_data
 
@@ -38,6 +39,7 @@ __all__ = [
     "LossConfig",
     "ModelConfig",
     "RESOLVED_CONFIG_NAME",
+    "SyntheticConfig",
     "CamPlaneConfig",
     "Config",
     "DataConfig",

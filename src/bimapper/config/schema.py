@@ -28,6 +28,7 @@ __all__ = [
     "LVConfig",
     "LossConfig",
     "ModelConfig",
+    "SyntheticConfig",
 ]
 
 
@@ -77,6 +78,28 @@ class CamPlaneConfig:
 
 
 @dataclass
+class SyntheticConfig:
+    """The synthetic world (docs/synthetic.md): splits by town, scenes of ``frames`` keyframes at 2 Hz."""
+
+    towns: dict[str, int] = field(default_factory=lambda: {"train": 8, "val": 2, "test": 2})
+    scenes: dict[str, int] = field(default_factory=lambda: {"train": 32, "val": 8, "test": 8})
+    frames: int = 40
+    calibration_jitter: bool = True  # per-scene height / rotation / focal jitter, reported in the calibration
+    body_motion: bool = True  # per-frame body pitch / roll, recorded in the ego pose only
+    supersample: int = 1  # rays per pixel per axis (textures are mip-mapped either way)
+    ipm_size_hw: tuple[int, int] | None = None  # also render higher-resolution IPM source images
+    cache: str | None = None  # a folder written by `bimapper synth`; samples are read from it when present
+
+    def validate(self, key: str) -> None:
+        for name in ("towns", "scenes"):
+            bad = {k: v for k, v in getattr(self, name).items() if k not in ("train", "val", "test") or v < 1}
+            if bad:
+                raise ConfigError(f"{key}.{name}: splits are train / val / test with counts >= 1, got {bad}")
+        if self.frames < 1 or self.supersample < 1:
+            raise ConfigError(f"{key}: frames and supersample must be >= 1")
+
+
+@dataclass
 class DataConfig:
     """Which dataset, rig and label set; the model input image size."""
 
@@ -85,6 +108,7 @@ class DataConfig:
     rig: str = "nuscenes-n015"  # a bundled rig name or a rig JSON path (docs/rigs.md)
     classes: str = "nuscenes-map"  # a class set of bimapper.data.classes
     image_size_hw: tuple[int, int] = (128, 352)  # model input (H, W); K is rescaled to it
+    synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
 
     def validate(self, key: str) -> None:
         if self.classes not in CLASS_SETS:

@@ -1,0 +1,227 @@
+"""The synthetic-world dataset: samples in the batch schema, rendered on the fly or read from a cache.
+
+A sample is a pure function of ``(seed, split, scene, frame)`` and the config: scene ``s`` of a
+split drives in town ``s % towns[split]`` of that split (train / val / test towns are disjoint);
+its rig is the configured rig with the scene's calibration jitter; its lighting and noise come
+from seeds of the same tuple. ``meta['map_id']`` names the town; :func:`synthetic_map` rebuilds
+the town's map source from it (samples never carry map objects).
+
+On-disk cache (``bimapper synth``, docs/synthetic.md)::
+
+    DIR/dataset.json                                  what was rendered (config, rig, sizes)
+    DIR/maps/<map_id>.json                            the town map, layer -> WKT list
+    DIR/<split>/<scene:04d>/<frame:03d>/<CAMERA>.png  RGB images (lossless)
+    DIR/<split>/<scene:04d>/<frame:03d>/ipm/<CAMERA>.png  optional IPM source images
+    DIR/<split>/<scene:04d>/<frame:03d>/sample.json   calibration, pose, meta (written last)
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from bimapper.config import Config
+from bimapper.errors import BimapperError, ConfigError
+from bimapper.maps import MapSource
+from bimapper.rigs import Rig, load_rig
+from bimapper.synthetic.render import Lighting, RenderConfig, Renderer
+from bimapper.synthetic.scene import Scene, SceneConfig, make_scene
+from bimapper.synthetic.town import Town, generate_town, seed_for, town_map_id
+
+__all__ = ["SyntheticDataset", "synthetic_map", "render_sample", "sample_dir", "write_sample", "read_sample"]
+
+SPLITS = ("train", "val", "test")
+_MAP_ID = re.compile(r"^synth-s(\d+)-(train|val|test)-t(\d+)$")
+
+
+@functools.lru_cache(maxsize=16)
+def _town(seed: int, split: str, index: int) -> Town:
+    return generate_town(seed, split, index)
+
+
+def synthetic_map(map_id: str) -> MapSource:
+    """The map source of a synthetic town from its id (``synth-s<seed>-<split>-t<index>``)."""
+    match = _MAP_ID.match(map_id)
+    if not match:
+        raise BimapperError(f"'{map_id}' is not a synthetic-world map id (expected synth-s<seed>-<split>-t<index>)")
+    return _town(int(match[1]), match[2], int(match[3])).map
+
+
+@functools.lru_cache(maxsize=64)
+def _scene(
+    seed: int, split: str, scene: int, towns: int, rig_name: str, frames: int, jitter: bool, body: bool
+) -> Scene:
+    cfg = SceneConfig(frames=frames)
+    if not jitter:
+        cfg = SceneConfig(
+            frames=frames, jitter_height_m=0, jitter_pitch_deg=0, jitter_roll_deg=0, jitter_yaw_deg=0, jitter_focal=0
+        )
+    if not body:
+        cfg = SceneConfig(**{**cfg.__dict__, "body_pitch_deg": 0.0, "body_roll_deg": 0.0})
+    index = scene % towns
+    return make_scene(_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg)
+
+
+def render_sample(cfg: Config, split: str, scene: int, frame: int) -> dict[str, Any]:
+    """Render one sample (numpy arrays, no batch axis) of the synthetic world."""
+    sc_cfg = cfg.data.synthetic
+    if split not in sc_cfg.towns:
+        raise ConfigError(f"data.synthetic.towns: no split '{split}'; splits: {', '.join(sc_cfg.towns)}")
+    seed = cfg.seed
+    sc = _scene(
+        seed,
+        split,
+        scene,
+        sc_cfg.towns[split],
+        cfg.data.rig,
+        sc_cfg.frames,
+        sc_cfg.calibration_jitter,
+        sc_cfg.body_motion,
+    )
+    town = _town(seed, split, sc.town_index)
+    renderer = Renderer(town, RenderConfig(supersample=sc_cfg.supersample))
+    light = Lighting.random(np.random.default_rng(seed_for("light", seed, split, scene)))
+    pose, t = sc.poses[frame], float(sc.times[frame])
+    rig = sc.rig.resized(cfg.data.image_size_hw)
+    out = renderer.render(pose, rig, t, light, noise_seed=seed_for("noise", seed, split, scene, frame))
+    sample: dict[str, Any] = {
+        "images": np.ascontiguousarray(out["images"].transpose(0, 3, 1, 2)),
+        "intrinsics": rig.intrinsics().numpy(),
+        "ego_T_cam": rig.ego_T_cam().numpy(),
+        "ego_pose": pose.astype(np.float64),
+    }
+    if sc_cfg.ipm_size_hw is not None:
+        rig_ipm = sc.rig.resized(sc_cfg.ipm_size_hw)
+        ipm = renderer.render(pose, rig_ipm, t, light, noise_seed=seed_for("noise-ipm", seed, split, scene, frame))
+        sample["images_ipm"] = np.ascontiguousarray(ipm["images"].transpose(0, 3, 1, 2))
+        sample["intrinsics_ipm"] = rig_ipm.intrinsics().numpy()
+    sample["meta"] = {
+        "sample_token": f"synth-s{seed}-{split}-{scene:04d}-{frame:03d}",
+        "map_id": town_map_id(seed, split, sc.town_index),
+        "camera_names": list(rig.camera_names),
+        "dataset": "synthetic",
+        "split": split,
+        "scene": scene,
+        "frame": frame,
+    }
+    return sample
+
+
+def sample_dir(root: str | Path, split: str, scene: int, frame: int) -> Path:
+    return Path(root) / split / f"{scene:04d}" / f"{frame:03d}"
+
+
+def _write_png(path: Path, rgb: np.ndarray) -> None:
+    if not cv2.imwrite(
+        str(path), cv2.cvtColor(rgb.transpose(1, 2, 0), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 3]
+    ):
+        raise BimapperError(f"cannot write image {path}")
+
+
+def _read_png(path: Path) -> np.ndarray:
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise BimapperError(f"missing or unreadable image {path} (re-run `bimapper synth` to repair the cache)")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB).transpose(2, 0, 1)
+
+
+def write_sample(root: str | Path, sample: dict[str, Any]) -> Path:
+    """Write a rendered sample into the cache layout; ``sample.json`` last, atomically."""
+    meta = sample["meta"]
+    folder = sample_dir(root, meta["split"], meta["scene"], meta["frame"])
+    folder.mkdir(parents=True, exist_ok=True)
+    for i, name in enumerate(meta["camera_names"]):
+        _write_png(folder / f"{name}.png", sample["images"][i])
+    record = {
+        "intrinsics": sample["intrinsics"].tolist(),
+        "ego_T_cam": sample["ego_T_cam"].tolist(),
+        "ego_pose": sample["ego_pose"].tolist(),
+        "meta": meta,
+    }
+    if "images_ipm" in sample:
+        (folder / "ipm").mkdir(exist_ok=True)
+        for i, name in enumerate(meta["camera_names"]):
+            _write_png(folder / "ipm" / f"{name}.png", sample["images_ipm"][i])
+        record["intrinsics_ipm"] = sample["intrinsics_ipm"].tolist()
+    tmp = folder / "sample.json.tmp"
+    tmp.write_text(json.dumps(record))
+    os.replace(tmp, folder / "sample.json")
+    return folder
+
+
+def read_sample(root: str | Path, split: str, scene: int, frame: int) -> dict[str, Any]:
+    """Read a cached sample: exactly the arrays :func:`render_sample` gives."""
+    folder = sample_dir(root, split, scene, frame)
+    path = folder / "sample.json"
+    if not path.is_file():
+        raise BimapperError(f"sample {split}/{scene}/{frame} is not in the cache {root} (missing {path})")
+    record = json.loads(path.read_text())
+    names = record["meta"]["camera_names"]
+    sample = {
+        "images": np.stack([_read_png(folder / f"{n}.png") for n in names]),
+        "intrinsics": np.array(record["intrinsics"], np.float32),
+        "ego_T_cam": np.array(record["ego_T_cam"], np.float32),
+        "ego_pose": np.array(record["ego_pose"], np.float64),
+    }
+    if "intrinsics_ipm" in record:
+        sample["images_ipm"] = np.stack([_read_png(folder / "ipm" / f"{n}.png") for n in names])
+        sample["intrinsics_ipm"] = np.array(record["intrinsics_ipm"], np.float32)
+    sample["meta"] = record["meta"]
+    return sample
+
+
+class SyntheticDataset(Dataset):
+    """``split`` of the synthetic world for ``cfg``: ``scenes[split] x frames`` samples.
+
+    Reads ``data.synthetic.cache`` when the sample is there, else renders it (identical arrays).
+    Items are samples in the batch schema (torch tensors, ``meta``); use
+    :func:`bimapper.data.collate` to batch them.
+    """
+
+    def __init__(self, cfg: Config, split: str) -> None:
+        if split not in SPLITS:
+            raise ConfigError(f"split '{split}': expected one of {', '.join(SPLITS)}")
+        self.cfg, self.split = cfg, split
+        self.scenes = cfg.data.synthetic.scenes[split]
+        self.frames = cfg.data.synthetic.frames
+        self.cache = Path(cfg.data.synthetic.cache) if cfg.data.synthetic.cache else None
+
+    def __len__(self) -> int:
+        return self.scenes * self.frames
+
+    def index(self, i: int) -> tuple[int, int]:
+        """(scene, frame) of item ``i``."""
+        if not 0 <= i < len(self):
+            raise IndexError(f"synthetic {self.split}: index {i} out of range 0..{len(self) - 1}")
+        return divmod(i, self.frames)
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        scene, frame = self.index(i)
+        if self.cache is not None and (sample_dir(self.cache, self.split, scene, frame) / "sample.json").is_file():
+            raw = read_sample(self.cache, self.split, scene, frame)
+        else:
+            raw = render_sample(self.cfg, self.split, scene, frame)
+        return {k: (torch.from_numpy(v) if isinstance(v, np.ndarray) else v) for k, v in raw.items()}
+
+    def rig(self, scene: int) -> Rig:
+        """The (jittered) calibration of ``scene`` at the rig's native image size."""
+        sc = self.cfg.data.synthetic
+        return _scene(
+            self.cfg.seed,
+            self.split,
+            scene,
+            sc.towns[self.split],
+            self.cfg.data.rig,
+            sc.frames,
+            sc.calibration_jitter,
+            sc.body_motion,
+        ).rig
