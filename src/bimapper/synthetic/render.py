@@ -208,6 +208,21 @@ class Renderer:
     def __init__(self, town: Town, cfg: RenderConfig = RenderConfig()) -> None:
         self.town, self.cfg = town, cfg
 
+    def _clipmap(self, level: int, ego_xy: tuple[float, float]) -> _Clipmap:
+        """Level ``level`` of the ground texture around the ego. Its centre is snapped to a grid of a
+        quarter of its half extent (and the extent enlarged by that), so consecutive frames share it
+        and a texture is a pure function of the snapped centre: caching cannot change any output."""
+        res, half = self.cfg.levels[level]
+        step = half / 4
+        centre = (round(ego_xy[0] / step) * step, round(ego_xy[1] / step) * step)
+        key = (level, res, half, centre)
+        cache = self.town.clipmap_cache
+        if key not in cache:
+            if len(cache) >= 3 * len(self.cfg.levels):
+                cache.pop(next(iter(cache)))
+            cache[key] = _Clipmap(self.town, centre, res, half + step, aa=True)
+        return cache[key]
+
     def render(
         self,
         global_T_ego: np.ndarray,
@@ -224,7 +239,7 @@ class Renderer:
         Cam2BEV palette and ``depth (N, H, W)`` float32 camera z in metres (0 for sky).
         """
         ego_xy = (float(global_T_ego[0, 3]), float(global_T_ego[1, 3]))
-        maps = [_Clipmap(self.town, ego_xy, res, half, aa=i > 0) for i, (res, half) in enumerate(self.cfg.levels)]
+        maps = [self._clipmap(i, ego_xy) for i in range(len(self.cfg.levels))]
         boxes = [
             b for b in self.town.boxes_at(t) if math.hypot(b.x - ego_xy[0], b.y - ego_xy[1]) < self.cfg.box_range_m
         ]
@@ -272,38 +287,38 @@ class Renderer:
         dz = rot[2, 0] * xn + rot[2, 1] * yn + rot[2, 2]
         npix = h * w
         depth = np.full(npix, np.inf, np.float32)
-        down = dz < -1e-6
-        tg = np.where(down, -origin[2] / np.where(down, dz, -1.0), np.inf).astype(np.float32)
-        depth[down] = tg[down]
-
         colour = np.empty((npix, 3), np.float32)
         sem = np.full(npix, _SEM["sky"], np.uint8)
-        # sky gradient by ray elevation
+        # sky gradient by ray elevation (the ground overwrites most of the lower half)
         elev = np.clip(dz / np.sqrt(dx * dx + dy * dy + dz * dz), 0, 1)[:, None]
         colour[:] = (1 - elev) * np.array(light.sky_horizon, np.float32) + elev * np.array(light.sky_zenith, np.float32)
 
-        # ground
-        gx, gy = origin[0] + dx * tg, origin[1] + dy * tg
-        ray_len = np.sqrt(xn * xn + yn * yn + 1)
+        # ground, on the compressed set of rays that point down
+        gi = np.flatnonzero(dz < -1e-6)
+        gdz = dz[gi]
+        tg = (-origin[2] / gdz).astype(np.float32)
+        depth[gi] = tg
+        gx, gy = origin[0] + dx[gi] * tg, origin[1] + dy[gi] * tg
+        ray_len = np.sqrt(xn[gi] ** 2 + yn[gi] ** 2 + 1)
         # ground footprint of a pixel: dist / f across the ray, elongated by 1 / sin(grazing angle) along
         # it; the mip level uses their geometric mean (isotropic filtering between blur and aliasing)
-        footprint = tg * ray_len / (k[0, 0] * ss) * np.sqrt(ray_len / np.maximum(-dz, 1e-6))
-        remaining = down & maps[-1].contains(gx, gy, 1.0)
+        footprint = tg * ray_len / (k[0, 0] * ss) * np.sqrt(ray_len / -gdz)
+        ground_rgb = np.empty((gi.size, 3), np.float32)
+        ground_rgb[:] = _TERRAIN  # beyond the coarsest level
+        ground_sem = np.full(gi.size, _SEM["terrain"], np.uint8)
+        todo = np.flatnonzero(maps[-1].contains(gx, gy, 1.0))
         for i, m in enumerate(maps):
-            pick = remaining & m.contains(gx, gy, 1.0)
+            if todo.size == 0:
+                break
+            pick = m.contains(gx[todo], gy[todo], 1.0)
             if i + 1 < len(maps):
-                pick &= footprint < m.res * 1.2  # the finest level whose texels are not smaller than the pixel
-            idx = np.flatnonzero(pick)
+                pick &= footprint[todo] < m.res * 1.2  # the finest level whose texels are not smaller than the pixel
+            idx = todo[pick]
             if idx.size:
-                rgb, lab = m.lookup(gx[idx], gy[idx])
-                colour[idx] = rgb
-                sem[idx] = lab
-            remaining &= ~pick
-        far = down & ~maps[-1].contains(gx, gy, 1.0)
-        colour[far] = _TERRAIN
-        sem[far] = _SEM["terrain"]
-        shade_ground = 0.55 + 0.45 * max(light.sun[2], 0.0)
-        colour[down] *= shade_ground
+                ground_rgb[idx], ground_sem[idx] = m.lookup(gx[idx], gy[idx])
+            todo = todo[~pick]
+        colour[gi] = ground_rgb * (0.55 + 0.45 * max(light.sun[2], 0.0))
+        sem[gi] = ground_sem
 
         # objects: a face-id buffer drawn far to near, then exact depth per pixel from the face plane
         if len(boxes[0]):

@@ -14,7 +14,7 @@ from bimapper.cli.commands.common import add_config_arguments, config_from_args
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["model"], help="what to benchmark")
+    parser.add_argument("what", choices=["model", "synthetic"], help="what to benchmark")
     add_config_arguments(parser)
     parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
     parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
@@ -25,10 +25,12 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", help="also write the figures to this JSON file")
 
 
-@command("bench", "Benchmark the model of a config: parameters, MACs, forward and training-step time", _arguments)
+@command("bench", "Benchmark a config's model (parameters, MACs, latency) or synthetic rendering", _arguments)
 def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     cfg = config_from_args(args)
+    if args.what == "synthetic":
+        return _synthetic(cfg, args)
     report = model_report(cfg)
     print(
         f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
@@ -58,4 +60,21 @@ def run(args: argparse.Namespace) -> int:
                 f,
                 indent=2,
             )
+    return 0
+
+
+def _synthetic(cfg, args: argparse.Namespace) -> int:
+    from bimapper.bench.synthetic import time_synthetic
+
+    torch.set_num_threads(1)
+    figures = time_synthetic(cfg, samples=args.repeats, warmup=max(args.warmup, 1))
+    h, w = cfg.data.image_size_hw
+    print(
+        f"synthetic world, rig {cfg.data.rig}, {w} x {h} px, supersample {cfg.data.synthetic.supersample}, one core: "
+        f"{figures['sample_s'] * 1e3:.1f} ms per sample (median of {args.repeats}), "
+        f"{figures['samples_per_s']:.1f} samples/s"
+    )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"config": cfg.name, "image_size_hw": [h, w], **figures}, f, indent=2)
     return 0

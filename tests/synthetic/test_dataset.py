@@ -1,0 +1,97 @@
+import numpy as np
+import pytest
+import torch
+from shapely.geometry import Point
+from torch.utils.data import DataLoader
+
+from bimapper.cli import main
+from bimapper.config import load_config
+from bimapper.data import collate, validate
+from bimapper.synthetic.dataset import SyntheticDataset, read_sample, render_sample, synthetic_map
+
+SMALL = [
+    "data.image_size_hw=[64, 176]",
+    "data.synthetic.scenes={train: 2, val: 1}",
+    "data.synthetic.frames=3",
+    "data.synthetic.towns={train: 2, val: 1}",
+]
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config(None, SMALL)
+
+
+def test_samples_follow_the_batch_schema(cfg):
+    ds = SyntheticDataset(cfg, "train")
+    assert len(ds) == 6
+    batch = collate([ds[0], ds[4]])
+    sizes = validate(batch)
+    assert sizes["N"] == 6 and (sizes["H"], sizes["W"]) == (64, 176)
+    meta = batch["meta"][1]
+    assert meta["map_id"] == "synth-s0-train-t1" and meta["scene"] == 1 and meta["frame"] == 1
+    assert synthetic_map(meta["map_id"]).map_id == meta["map_id"]
+
+
+def test_scene_drives_on_the_road_with_jittered_calibration_and_body_motion(cfg):
+    ds = SyntheticDataset(cfg, "train")
+    poses = np.stack([ds[i]["ego_pose"].numpy() for i in range(3)])
+    from bimapper.synthetic.dataset import _town
+
+    town = _town(0, "train", 0)
+    assert all(town.road_area.contains(Point(p[0, 3], p[1, 3])) for p in poses)
+    steps = np.linalg.norm(np.diff(poses[:, :2, 3], axis=0), axis=1)
+    assert (steps > 2.0).all() and (steps < 6.0).all()  # 4-12 m/s at 2 Hz
+    assert np.abs(poses[:, 2, :3]).max() > 1e-4  # body pitch / roll are in the pose ...
+    base = load_config(None, SMALL + ["data.synthetic.calibration_jitter=false"])
+    plain = SyntheticDataset(base, "train")[0]["ego_T_cam"]
+    jittered = ds[0]["ego_T_cam"]
+    assert not torch.allclose(plain, jittered)  # ... and the calibration jitter is in ego_T_cam
+    assert not torch.allclose(jittered, ds[3]["ego_T_cam"])  # another scene, another jitter
+
+
+def test_deterministic_across_runs_and_worker_processes(cfg):
+    ds = SyntheticDataset(cfg, "train")
+    direct = [ds[i]["images"] for i in range(len(ds))]
+    loader = DataLoader(ds, batch_size=2, num_workers=2, collate_fn=collate)
+    loaded = torch.cat([b["images"] for b in loader])
+    assert all(torch.equal(a, b) for a, b in zip(direct, loaded, strict=True))
+    again = render_sample(cfg, "train", 1, 2)["images"]
+    assert np.array_equal(again, direct[5].numpy())
+    val = SyntheticDataset(cfg, "val")[0]
+    assert val["meta"]["map_id"].startswith("synth-s0-val-")
+
+
+def test_synth_command_writes_a_resumable_lossless_cache(cfg, tmp_path, capsys):
+    args = ["synth", "--split", "val", "--scenes", "1", "--frames", "2", "--size", "64x176", "--out", str(tmp_path)]
+    assert main(args + ["--set", "data.synthetic.towns={val: 1}"]) == 0
+    assert "2 samples rendered, 0 already there" in capsys.readouterr().out
+    assert (tmp_path / "dataset.json").is_file() and (tmp_path / "config.yaml").is_file()
+    assert (tmp_path / "maps" / "synth-s0-val-t0.json").is_file()
+    assert (tmp_path / "val" / "0000" / "001" / "CAM_FRONT.png").is_file()
+    assert main(args + ["--set", "data.synthetic.towns={val: 1}"]) == 0
+    assert "0 samples rendered, 2 already there" in capsys.readouterr().out
+    cached = read_sample(tmp_path, "val", 0, 1)
+    fresh = render_sample(
+        load_config(None, ["data.image_size_hw=[64, 176]", "data.synthetic.frames=2", "data.synthetic.towns={val: 1}"]),
+        "val",
+        0,
+        1,
+    )
+    for key in ("images", "intrinsics", "ego_T_cam", "ego_pose"):
+        assert np.array_equal(cached[key], fresh[key]), key
+    from_cache = SyntheticDataset(
+        load_config(
+            None, ["data.image_size_hw=[64, 176]", "data.synthetic.frames=2", f"data.synthetic.cache={tmp_path}"]
+        ),
+        "val",
+    )[1]
+    assert torch.equal(from_cache["images"], torch.from_numpy(fresh["images"]))
+
+
+def test_ipm_source_images(cfg):
+    hi = load_config(None, SMALL + ["data.synthetic.ipm_size_hw=[128, 352]"])
+    s = render_sample(hi, "train", 0, 0)
+    assert (
+        s["images_ipm"].shape == (6, 3, 128, 352) and s["intrinsics_ipm"][1, 0, 0] > 2 * s["intrinsics"][1, 0, 0] * 0.99
+    )
