@@ -43,7 +43,7 @@ SPLITS = ("train", "val", "test")
 _MAP_ID = re.compile(r"^synth-s(\d+)-(train|val|test)-t(\d+)$")
 
 
-@functools.lru_cache(maxsize=16)
+@functools.lru_cache(maxsize=8)
 def _town(seed: int, split: str, index: int) -> Town:
     return generate_town(seed, split, index)
 

@@ -202,6 +202,11 @@ def _clip_near(poly: np.ndarray) -> np.ndarray:
     return np.array(out).reshape(-1, 3)
 
 
+# Process-wide cache of ground textures: about 6 MB each, so at most ~75 MB (two per level).
+_CLIPMAP_CACHE_SIZE = 12
+_CLIPMAPS: dict = {}
+
+
 class Renderer:
     """Renders a town's frames for any rig and image size (see the module docstring)."""
 
@@ -215,13 +220,14 @@ class Renderer:
         res, half = self.cfg.levels[level]
         step = half / 4
         centre = (round(ego_xy[0] / step) * step, round(ego_xy[1] / step) * step)
-        key = (level, res, half, centre)
-        cache = self.town.clipmap_cache
-        if key not in cache:
-            if len(cache) >= 3 * len(self.cfg.levels):
-                cache.pop(next(iter(cache)))
-            cache[key] = _Clipmap(self.town, centre, res, half + step, aa=True)
-        return cache[key]
+        key = (id(self.town), level, res, half, centre)
+        hit = _CLIPMAPS.get(key)
+        if hit is None or hit[0] is not self.town:
+            while len(_CLIPMAPS) >= _CLIPMAP_CACHE_SIZE:
+                _CLIPMAPS.pop(next(iter(_CLIPMAPS)))
+            hit = (self.town, _Clipmap(self.town, centre, res, half + step, aa=True))
+            _CLIPMAPS[key] = hit
+        return hit[1]
 
     def render(
         self,

@@ -147,7 +147,6 @@ class Town:
     moving: list[MovingVehicle] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.clipmap_cache: dict = {}  # renderer textures by (level, snapped centre); see Renderer._clipmap
         self._paint_trees = tuple(
             shapely.STRtree(list(p)) if p else None for p in (self.paint.white, self.paint.yellow)
         )
