@@ -45,6 +45,7 @@ def test_demo_writes_config_and_picture(capsys, tmp_path):
     assert "cam2bev-1_FRLR: 4 cameras" in text and "BEV grid     200 x 400" in text
     assert load_config(out / "config.yaml").data.rig == "cam2bev-1_FRLR"
     assert (out / "camera_planes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "synthetic_sample.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_bench_model_reports_parameters_macs_and_times(capsys, tmp_path):

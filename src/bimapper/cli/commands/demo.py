@@ -1,8 +1,9 @@
 """``bimapper demo``: the main job on the embedded default.
 
-Until the synthetic world and the training engine exist, it shows what is available: the resolved
+Until the ground truth and the training engine exist, it shows what is available: the resolved
 default configuration, the grids the model will use, the rig's camera-plane coverage (printed and
-drawn), and it writes the resolved config and the picture to ``--out``.
+drawn), a rendered synthetic-world sample, and it writes the resolved config and the pictures to
+``--out``.
 """
 
 from __future__ import annotations
@@ -57,8 +58,18 @@ def run(args: argparse.Namespace) -> int:
         print(f"    {cam.name:<18}{seen[i].float().mean():6.1%}  {span}")
     config_path = save_config(cfg, out)
     picture = plot_camplane_footprints(rig, bev, ipm.with_shape((64, 176)), out / "camera_planes.png")
-    print(f"wrote {config_path} and {picture}")
+    sample_picture = _synthetic_sample(cfg, out / "synthetic_sample.png")
+    print(f"wrote {config_path}, {picture} and {sample_picture}")
     available = ", ".join(n for n in COMMANDS if n != "demo")
     print(f"commands available now: {available}. The synthetic end-to-end run (render, train, evaluate)")
-    print("replaces this overview once the synthetic world and the training engine are in.")
+    print("replaces this overview once the map ground truth and the training engine are in.")
     return 0
+
+
+def _synthetic_sample(cfg, path: Path) -> Path:
+    """Render the first validation sample of the synthetic world and draw it."""
+    from bimapper.synthetic.dataset import SyntheticDataset, _town
+    from bimapper.viz.synthetic import plot_synthetic_sample
+
+    sample = SyntheticDataset(cfg, "val")[0]
+    return plot_synthetic_sample(sample, _town(cfg.seed, "val", 0), path)
