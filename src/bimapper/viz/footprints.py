@@ -13,6 +13,7 @@ import torch  # noqa: E402
 
 from bimapper.geometry import BEVGrid, CameraPlaneGrid, camplane_cells_to_ego, ipm_sampling_grid  # noqa: E402
 from bimapper.rigs import Rig  # noqa: E402
+from bimapper.viz.figures import save_figure  # noqa: E402
 
 
 def camplane_coverage(rig: Rig, plane: CameraPlaneGrid) -> tuple[torch.Tensor, torch.Tensor]:
@@ -49,9 +50,4 @@ def plot_camplane_footprints(rig: Rig, bev: BEVGrid, plane: CameraPlaneGrid, pat
         title=f"{rig.name}: camera planes y_c = {plane.height:g} m, x_c {plane.xbound}, z_c {plane.zbound}",
     )
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, markerscale=2)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

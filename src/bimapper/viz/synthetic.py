@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 from shapely.plotting import plot_polygon  # noqa: E402
 
 from bimapper.synthetic.town import Town  # noqa: E402
+from bimapper.viz.figures import save_figure  # noqa: E402
 
 _KIND_COLOUR = {
     "building": "#b07a5a",
@@ -94,9 +95,4 @@ def plot_synthetic_sample(sample: dict, town: Town, path: str | Path, half: floa
         title=f"{sample['meta']['map_id']}  {sample['meta']['sample_token']}",
     )
     ax.set_facecolor("#607048")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
