@@ -84,7 +84,7 @@ def test_a_box_hides_the_marking_behind_it(nuscenes_rig):
     cfg = RenderConfig(noise_std=0.0)
     visible = Renderer(flat_town("s", white=[square]), cfg).render(pose, rig)["images"][1]
     wall = Box3D("vehicle", 6.5, 0.0, 0.0, 1.0, 4.0, 3.0, colour=(20, 40, 200))
-    hidden = Renderer(flat_town("s", white=[square], boxes=[wall]), cfg).render(pose, rig, depth=True)
+    hidden = Renderer(flat_town("s", white=[square], boxes=[wall]), cfg).render(pose, rig, depth=True, semantic=True)
     corners = torch.tensor([[x, y, 0.0] for x, y in list(square.exterior.coords)[:4]], dtype=torch.float64)
     pix, _ = project(
         apply_transform(invert_transform(torch.from_numpy(front.ego_T_cam)), corners),
@@ -97,6 +97,10 @@ def test_a_box_hides_the_marking_behind_it(nuscenes_rig):
     # the box's depth is its front face: 6.5 - 0.5 m ahead of the ego origin, minus the camera's x offset
     centre = hidden["depth"][1][64, 176]
     assert math.isclose(centre, 6.0 - front.ego_T_cam[0, 3], abs_tol=0.05)
+    # the semantic image (Cam2BEV palette): the box is a car, the top rows sky, the bottom rows road
+    sem = hidden["semantic"][1]
+    assert tuple(sem[64, 176]) == (0, 0, 142) and tuple(sem[0, 5]) == (70, 130, 180)
+    assert tuple(sem[127, 340]) == (128, 64, 128)
 
 
 def test_rendering_is_deterministic():
