@@ -23,6 +23,7 @@ __all__ = [
     "DecoderConfig",
     "EncoderConfig",
     "FusionConfig",
+    "GTConfig",
     "GVConfig",
     "GridConfig",
     "LVConfig",
@@ -208,6 +209,20 @@ class LossConfig:
 
 
 @dataclass
+class GTConfig:
+    """Map ground truth (SPEC section 3, docs/ground_truth.md)."""
+
+    line_width: int = 5  # OpenCV polyline thickness in BEV pixels (paints line_width + 2 px)
+    camplane_supersample: int = 4  # plane samples per cell along each axis for the soft targets
+    asl_gt: Literal["map", "reference"] = "map"  # reference: the released code's (buggy) plane targets
+    cache: str | None = None  # folder of the per-sample GT cache (`bimapper prepare-gt`); None = compute
+
+    def validate(self, key: str) -> None:
+        if self.line_width < 1 or self.camplane_supersample < 1:
+            raise ConfigError(f"{key}: line_width and camplane_supersample must be >= 1")
+
+
+@dataclass
 class Config:
     """The root of the tree: one experiment."""
 
@@ -218,3 +233,4 @@ class Config:
     camplane: CamPlaneConfig = field(default_factory=CamPlaneConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     loss: LossConfig = field(default_factory=LossConfig)
+    gt: GTConfig = field(default_factory=GTConfig)

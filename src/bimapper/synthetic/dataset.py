@@ -212,6 +212,37 @@ class SyntheticDataset(Dataset):
             raw = render_sample(self.cfg, self.split, scene, frame)
         return {k: (torch.from_numpy(v) if isinstance(v, np.ndarray) else v) for k, v in raw.items()}
 
+    def sample_geometry(self, i: int) -> dict[str, Any]:
+        """Item ``i`` without images: ``ego_pose``, ``ego_T_cam``, ``intrinsics`` and ``meta`` (what ground
+        truth needs), without rendering."""
+        scene, frame = self.index(i)
+        sc = self.cfg.data.synthetic
+        s = _scene(
+            self.cfg.seed,
+            self.split,
+            scene,
+            sc.towns[self.split],
+            self.cfg.data.rig,
+            sc.frames,
+            sc.calibration_jitter,
+            sc.body_motion,
+        )
+        rig = s.rig.resized(self.cfg.data.image_size_hw)
+        return {
+            "ego_pose": torch.from_numpy(s.poses[frame].astype(np.float64)),
+            "ego_T_cam": rig.ego_T_cam(),
+            "intrinsics": rig.intrinsics(),
+            "meta": {
+                "sample_token": f"synth-s{self.cfg.seed}-{self.split}-{scene:04d}-{frame:03d}",
+                "map_id": town_map_id(self.cfg.seed, self.split, s.town_index),
+                "camera_names": list(rig.camera_names),
+                "dataset": "synthetic",
+                "split": self.split,
+                "scene": scene,
+                "frame": frame,
+            },
+        }
+
     def rig(self, scene: int) -> Rig:
         """The (jittered) calibration of ``scene`` at the rig's native image size."""
         sc = self.cfg.data.synthetic

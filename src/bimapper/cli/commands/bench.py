@@ -14,7 +14,7 @@ from bimapper.cli.commands.common import add_config_arguments, config_from_args
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["model", "synthetic"], help="what to benchmark")
+    parser.add_argument("what", choices=["model", "synthetic", "gt"], help="what to benchmark")
     add_config_arguments(parser)
     parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
     parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
@@ -31,6 +31,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     if args.what == "synthetic":
         return _synthetic(cfg, args)
+    if args.what == "gt":
+        return _gt(cfg, args)
     report = model_report(cfg)
     print(
         f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
@@ -77,4 +79,21 @@ def _synthetic(cfg, args: argparse.Namespace) -> int:
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"config": cfg.name, "image_size_hw": [h, w], **figures}, f, indent=2)
+    return 0
+
+
+def _gt(cfg, args: argparse.Namespace) -> int:
+    from bimapper.bench.gt import time_gt
+
+    f = time_gt(cfg)
+    print(
+        f"ground truth (BEV {cfg.grid.build().shape} + {cfg.camplane.asl_grid().shape} planes of rig {cfg.data.rig}), "
+        f"town of {f['records']} map records, {f['samples']} samples, one thread: indexed {f['indexed_ms']:.1f} ms, "
+        f"scanning {f['scan_ms']:.1f} ms per sample (medians), {f['speedup']:.1f}x; identical rasters and plane "
+        f"targets in {f['identical']} of {f['samples']} samples; BEV raster alone: indexed {f['bev_indexed_ms']:.1f} ms, "
+        f"scanning {f['bev_scan_ms']:.1f} ms, {f['bev_speedup']:.1f}x"
+    )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"config": cfg.name, **f}, fh, indent=2)
     return 0

@@ -1,0 +1,69 @@
+"""``bimapper prepare-gt``: compute and cache the map ground truth of a dataset split."""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ProcessPoolExecutor
+
+from tqdm import tqdm
+
+from bimapper.cli.app import command
+from bimapper.cli.commands.common import add_config_arguments, config_from_args
+from bimapper.config import Config, save_config
+from bimapper.errors import ConfigError
+from bimapper.gt.provider import GTProvider
+from bimapper.synthetic.dataset import SyntheticDataset
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
+    add_config_arguments(parser)
+    parser.add_argument("--split", default="train", choices=["train", "val", "test"])
+    parser.add_argument("--out", help="cache folder (default: gt.cache)")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes")
+
+
+def _dataset(cfg: Config, split: str):
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(f"data.dataset: prepare-gt supports 'synthetic' so far, not '{cfg.data.dataset}'")
+    return SyntheticDataset(cfg, split)
+
+
+def _work(job: tuple[Config, str, range]) -> tuple[int, int]:
+    cfg, split, indices = job
+    ds, provider = _dataset(cfg, split), GTProvider(cfg)
+    done = skipped = 0
+    for i in indices:
+        sample = ds.sample_geometry(i)
+        path = provider.path(provider.key(sample))
+        if path.is_file():
+            skipped += 1
+            continue
+        provider.store(path, provider.compute(sample))
+        done += 1
+    return done, skipped
+
+
+@command("prepare-gt", "Compute and cache the map ground truth (BEV + camera planes) of a split", _arguments)
+def run(args: argparse.Namespace) -> int:
+    if args.out:
+        args.overrides = [*args.overrides, f"gt.cache={args.out}"]
+    cfg = config_from_args(args)
+    if cfg.gt.cache is None:
+        raise ConfigError("gt.cache: set a cache folder (--out DIR or --set gt.cache=DIR)")
+    ds = _dataset(cfg, args.split)
+    save_config(cfg, cfg.gt.cache)
+    chunks = [range(i, min(i + 8, len(ds))) for i in range(0, len(ds), 8)]
+    done = skipped = 0
+    with tqdm(total=len(ds), desc=f"gt {args.split}", unit="sample") as bar:
+        if args.workers > 1:
+            with ProcessPoolExecutor(args.workers) as pool:
+                for d, s in pool.map(_work, [(cfg, args.split, c) for c in chunks]):
+                    done, skipped = done + d, skipped + s
+                    bar.update(d + s)
+        else:
+            for c in chunks:
+                d, s = _work((cfg, args.split, c))
+                done, skipped = done + d, skipped + s
+                bar.update(d + s)
+    print(f"{args.split}: ground truth of {done} samples computed, {skipped} already cached, in {cfg.gt.cache}")
+    return 0

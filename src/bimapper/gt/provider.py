@@ -1,0 +1,181 @@
+"""The ground-truth provider: computes (or reads from the cache) and attaches a sample's targets.
+
+Targets per sample, from the sample's ``meta['map_id']``, ``ego_pose`` and ``ego_T_cam`` only:
+
+* ``bev_gt (C, Y, X)`` uint8 one-hot and ``bev_valid (Y, X)`` (all cells: the protocol has no mask);
+* ``camplane_gt (N, C, Xc, Zc)`` float32 soft coverage and ``camplane_valid (N, Xc, Zc)``;
+* optionally the map vectors (``vectors()``) and the instance-id raster.
+
+Cache: one compressed ``.npz`` per sample (BEV as a uint8 class index + int32 instance ids, planes as
+float16 coverage + validity) under ``gt.cache``, keyed by a hash of everything that changes it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from bimapper.config import Config, to_data
+from bimapper.data.classes import get_class_set
+from bimapper.errors import ConfigError
+from bimapper.gt.camplane import camplane_gt, reference_camplane_gt
+from bimapper.gt.raster import one_hot, rasterise
+from bimapper.gt.vectors import MapVector, MapVectorizer
+from bimapper.maps import MapSource
+
+__all__ = ["GTProvider", "WithGT", "GT_VERSION", "default_map_lookup"]
+
+GT_VERSION = 1  # bump when the ground-truth code changes what it produces
+
+
+def default_map_lookup(cfg: Config) -> Callable[[str], MapSource]:
+    """The map source for a sample's ``map_id`` for the configured dataset."""
+    if cfg.data.dataset == "synthetic":
+        from bimapper.synthetic.dataset import synthetic_map
+
+        return synthetic_map
+    raise ConfigError(f"data.dataset: no map lookup for '{cfg.data.dataset}' map ground truth yet")
+
+
+def _array(value: Any) -> np.ndarray:
+    return value.numpy() if isinstance(value, torch.Tensor) else np.asarray(value)
+
+
+class GTProvider:
+    """Map ground truth for the config's grids, line width and class set."""
+
+    def __init__(self, cfg: Config, map_lookup: Callable[[str], MapSource] | None = None) -> None:
+        classes = get_class_set(cfg.data.classes)
+        if classes.names != ("background", "divider", "ped_crossing", "boundary"):
+            raise ConfigError(f"data.classes: map ground truth produces the nuscenes-map classes, not '{classes.name}'")
+        self.cfg = cfg
+        self.num_classes = classes.num_classes
+        self.grid = cfg.grid.build()
+        self.plane = cfg.camplane.asl_grid()
+        self.lookup = map_lookup or default_map_lookup(cfg)
+        self._vectorizers: dict[str, MapVectorizer] = {}
+        self.cache = Path(cfg.gt.cache) if cfg.gt.cache else None
+
+    def vectorizer(self, map_id: str) -> MapVectorizer:
+        """The (per-map, built once) vectorizer of ``map_id``."""
+        if map_id not in self._vectorizers:
+            self._vectorizers[map_id] = MapVectorizer(self.lookup(map_id))
+        return self._vectorizers[map_id]
+
+    def vectors(self, sample: Mapping[str, Any]) -> list[MapVector]:
+        """The sample's map vectors on the BEV grid's extent (ego frame, yaw only)."""
+        return self.vectorizer(sample["meta"]["map_id"]).vectors(_array(sample["ego_pose"]), self.grid.extent)
+
+    def key(self, sample: Mapping[str, Any]) -> str:
+        """Hash of everything the sample's targets depend on."""
+        g = self.cfg.gt
+        parts = {
+            "version": GT_VERSION,
+            "map": sample["meta"]["map_id"],
+            "pose": _array(sample["ego_pose"]).astype(np.float64).tobytes().hex(),
+            "calib": _array(sample["ego_T_cam"]).astype(np.float64).tobytes().hex(),
+            "grid": self.grid.to_dict(),
+            "plane": self.plane.to_dict(),
+            "supersample": g.camplane_supersample,
+            "line_width": g.line_width,
+            "asl_gt": g.asl_gt,
+            "classes": self.cfg.data.classes,
+        }
+        return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+
+    def compute(self, sample: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """Targets of one sample, computed: ``bev_index``, ``instances``, ``camplane``, ``camplane_valid``."""
+        pose = _array(sample["ego_pose"]).astype(np.float64)
+        ego_T_cam = _array(sample["ego_T_cam"]).astype(np.float64)
+        mv = self.vectorizer(sample["meta"]["map_id"])
+        index, instances = rasterise(
+            mv.vectors(pose, self.grid.extent), self.grid, self.cfg.gt.line_width, self.num_classes
+        )
+        if self.cfg.gt.asl_gt == "reference":
+            plane, valid = reference_camplane_gt(one_hot(index, self.num_classes), ego_T_cam, self.plane, self.grid)
+        else:
+            plane, valid = camplane_gt(
+                mv,
+                pose,
+                ego_T_cam,
+                self.plane,
+                self.grid,
+                self.cfg.gt.line_width,
+                self.cfg.gt.camplane_supersample,
+                self.num_classes,
+            )
+        return {"bev_index": index, "instances": instances, "camplane": plane, "camplane_valid": valid}
+
+    def path(self, key: str) -> Path:
+        assert self.cache is not None
+        return self.cache / key[:2] / f"{key}.npz"
+
+    def targets(self, sample: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """Targets from the cache when present (else computed, and stored when a cache is set)."""
+        if self.cache is None:
+            return self.compute(sample)
+        path = self.path(self.key(sample))
+        if path.is_file():
+            with np.load(path) as f:
+                return {
+                    "bev_index": f["bev_index"],
+                    "instances": f["instances"],
+                    "camplane": f["camplane"].astype(np.float32),
+                    "camplane_valid": f["camplane_valid"],
+                }
+        out = self.compute(sample)
+        self.store(path, out)
+        out["camplane"] = out["camplane"].astype(np.float16).astype(np.float32)  # exactly what a reload gives
+        return out
+
+    @staticmethod
+    def store(path: Path, out: Mapping[str, np.ndarray]) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+        np.savez_compressed(
+            tmp,
+            bev_index=out["bev_index"],
+            instances=out["instances"],
+            camplane=out["camplane"].astype(np.float16),
+            camplane_valid=out["camplane_valid"],
+        )
+        os.replace(tmp, path)
+
+    def attach(self, sample: dict[str, Any]) -> dict[str, Any]:
+        """The sample with ``bev_gt``, ``bev_valid``, ``camplane_gt``, ``camplane_valid`` added (tensors)."""
+        t = self.targets(sample)
+        out = dict(sample)
+        out["bev_gt"] = torch.from_numpy(one_hot(t["bev_index"], self.num_classes))
+        out["bev_valid"] = torch.ones(self.grid.shape, dtype=torch.bool)
+        out["camplane_gt"] = torch.from_numpy(np.ascontiguousarray(t["camplane"], dtype=np.float32))
+        out["camplane_valid"] = torch.from_numpy(np.ascontiguousarray(t["camplane_valid"]))
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        """What the targets depend on (stored with caches and metrics)."""
+        return {
+            "version": GT_VERSION,
+            "grid": self.grid.to_dict(),
+            "plane": self.plane.to_dict(),
+            "gt": to_data(self.cfg.gt),
+        }
+
+
+class WithGT(torch.utils.data.Dataset):
+    """A dataset whose samples get their targets attached by a :class:`GTProvider`."""
+
+    def __init__(self, dataset: torch.utils.data.Dataset, provider: GTProvider) -> None:
+        self.dataset, self.provider = dataset, provider
+
+    def __len__(self) -> int:
+        return len(self.dataset)  # type: ignore[arg-type]
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        return self.provider.attach(self.dataset[i])

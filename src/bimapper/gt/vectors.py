@@ -1,0 +1,224 @@
+"""Map vectors of a sample, HDMapNet protocol (SPEC section 3): divider, ped_crossing, boundary.
+
+For an ego pose and a metric extent (a BEV grid's, or any query box), in the ego frame:
+
+* **divider**: ``road_divider`` + ``lane_divider`` lines, clipped to the extent;
+* **ped_crossing**: for each crossing polygon, the two longest edges of its *unclipped* exterior
+  ring, then clipped;
+* **boundary**: the exterior and interior rings of the union of all ``road_segment`` and ``lane``
+  polygons (computed once per map, see :class:`MapVectorizer`), clipped to the extent shrunk by
+  0.2 m so the extent's edge never becomes a boundary;
+* every line resampled at 0, 1, 2, ... m strictly below its length (the end point is dropped, a
+  piece shorter than 1 m becomes one point) and dropped with fewer than 2 points.
+
+The ego frame for ground truth is gravity-aligned and yaw-only (the pose's pitch and roll are
+ignored), as HDMapNet does.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.affinity import affine_transform
+from shapely.geometry import LineString, Polygon, box
+from shapely.geometry.base import BaseGeometry
+from shapely.ops import linemerge, unary_union
+
+from bimapper.maps import MapSource
+
+__all__ = ["MapVector", "MapVectorizer", "ScanVectorizer", "resample_line", "yaw_of", "GT_CLASSES", "BOUNDARY_SHRINK_M"]
+
+GT_CLASSES = ("divider", "ped_crossing", "boundary")  # channels 1, 2, 3 of the nuscenes-map class set
+BOUNDARY_SHRINK_M = 0.2
+_RING_PIECE_VERTICES = 16  # union rings are indexed in pieces of this many segments
+
+
+@dataclass(frozen=True)
+class MapVector:
+    """One map element in the ego frame: class channel (1 divider, 2 ped_crossing, 3 boundary),
+    its points ``(P, 2)`` (x, y metres, resampled at 1 m) and a per-sample instance id (1, 2, ...)."""
+
+    cls: int
+    points: np.ndarray
+    instance: int
+
+
+def yaw_of(global_T_ego: np.ndarray) -> float:
+    """Yaw of a pose (rotation about global z of the ego x axis), radians."""
+    return math.atan2(global_T_ego[1, 0], global_T_ego[0, 0])
+
+
+def resample_line(line: LineString, step: float = 1.0) -> np.ndarray:
+    """Points at 0, step, 2 step, ... strictly below the line's length (HDMapNet's rule)."""
+    n = max(int(math.ceil(line.length / step)), 1) if line.length > 0 else 0
+    if n == 0:
+        return np.zeros((0, 2))
+    distances = np.arange(n) * step
+    distances = distances[distances < line.length] if line.length > 0 else distances[:1]
+    return shapely.get_coordinates(shapely.line_interpolate_point(line, distances))
+
+
+def _lines(geom: BaseGeometry) -> list[LineString]:
+    """The LineString parts of a clipping result (points and empties dropped)."""
+    if geom.is_empty:
+        return []
+    if geom.geom_type == "LineString":
+        return [geom]
+    if geom.geom_type in ("MultiLineString", "GeometryCollection"):
+        out = []
+        for g in geom.geoms:
+            out += _lines(g)
+        return out
+    return []
+
+
+def _canonical_ring(ring: LineString, ccw: bool) -> LineString:
+    """A closed ring oriented counter-clockwise (``ccw``) or clockwise, starting at its
+    lexicographically smallest vertex. Exteriors ccw and interiors cw put the road on the left of
+    every boundary line, so a curb's direction and a closed ring's resampled points do not depend on
+    how the union that produced it was computed (a curb can be on an exterior ring of one union and
+    on an interior ring of another)."""
+    coords = np.asarray(ring.coords)[:-1]
+    x, y = coords[:, 0], coords[:, 1]
+    if (np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0) != ccw:
+        coords = coords[::-1]
+    start = np.lexsort((coords[:, 1], coords[:, 0]))[0]
+    coords = np.roll(coords, -start, axis=0)
+    return LineString(np.vstack([coords, coords[:1]]))
+
+
+def road_rings(polygons: list[BaseGeometry]) -> list[LineString]:
+    """Exterior (ccw) and interior (cw) rings of the union of road polygons, canonical."""
+    union = unary_union(polygons)
+    rings = []
+    for poly in getattr(union, "geoms", [union]):
+        if poly.geom_type != "Polygon" or poly.is_empty:
+            continue
+        rings.append(_canonical_ring(LineString(poly.exterior.coords), ccw=True))
+        rings += [_canonical_ring(LineString(r.coords), ccw=False) for r in poly.interiors]
+    return rings
+
+
+def boundary_lines(
+    near: dict[int, list[LineString]], rings: list[LineString], counts: list[int], to_ego: list[float], inner: Polygon
+) -> list[LineString]:
+    """Boundary lines in the ego frame from the pieces of each ring near the patch.
+
+    ``counts[r]`` is the number of pieces of ring r. A ring entirely inside ``inner`` is kept whole (canonical start); otherwise its clipped pieces
+    are merged along the ring's direction, so every line starts where the ring enters the extent.
+    """
+    out = []
+    for r, pieces in near.items():
+        if len(pieces) == counts[r]:  # every piece near: the ring may lie entirely inside
+            ring = affine_transform(rings[r], to_ego)
+            if ring.within(inner):
+                out.append(ring)
+                continue
+        clipped = []
+        for piece in pieces:
+            clipped += _lines(affine_transform(piece, to_ego).intersection(inner))
+        if clipped:
+            out += _lines(linemerge(clipped, directed=True))
+    return out
+
+
+class MapVectorizer:
+    """Extracts the vectors of any extent around any pose from one map source.
+
+    The union of ``road_segment`` and ``lane`` polygons and its rings are computed once, here; the
+    rings are cut into pieces in an STRtree so a sample clips only what is near it, and the clipped
+    pieces are merged back into continuous lines.
+    """
+
+    def __init__(self, source: MapSource) -> None:
+        self.source = source
+        self.rings = road_rings(source.geometries("road_segment") + source.geometries("lane"))
+        # rings cut at their own vertices (no new vertices, so clipping gives the same points as
+        # clipping whole rings), indexed by an STRtree
+        self._pieces: list[LineString] = []
+        self._piece_ring: list[int] = []
+        for r, ring in enumerate(self.rings):
+            coords = np.asarray(ring.coords)
+            for i in range(0, len(coords) - 1, _RING_PIECE_VERTICES):
+                self._pieces.append(LineString(coords[i : i + _RING_PIECE_VERTICES + 1]))
+                self._piece_ring.append(r)
+        self._piece_tree = shapely.STRtree(self._pieces) if self._pieces else None
+        self._ring_pieces = np.bincount(np.array(self._piece_ring, int), minlength=len(self.rings)).tolist()
+
+    def near_rings(self, patch: Polygon) -> dict[int, list[LineString]]:
+        """Ring id -> its pieces that intersect ``patch`` (global frame)."""
+        out: dict[int, list[LineString]] = {}
+        if self._piece_tree is not None:
+            for i in np.sort(self._piece_tree.query(patch, predicate="intersects")):
+                out.setdefault(self._piece_ring[i], []).append(self._pieces[i])
+        return out
+
+    def _records(self, layer: str, patch: Polygon) -> list[BaseGeometry]:
+        return self.source.query(layer, patch)
+
+    def _boundary_input(self, patch: Polygon) -> tuple[dict[int, list[LineString]], list[LineString], list[int]]:
+        return self.near_rings(patch), self.rings, self._ring_pieces
+
+    def patch(self, global_T_ego: np.ndarray, extent: tuple[float, float, float, float]) -> Polygon:
+        """The extent ``(xmin, xmax, ymin, ymax)`` of the yaw-only ego frame as a global polygon."""
+        xmin, xmax, ymin, ymax = extent
+        yaw = yaw_of(global_T_ego)
+        c, s = math.cos(yaw), math.sin(yaw)
+        tx, ty = float(global_T_ego[0, 3]), float(global_T_ego[1, 3])
+        return affine_transform(box(xmin, ymin, xmax, ymax), [c, -s, s, c, tx, ty])
+
+    def vectors(
+        self, global_T_ego: np.ndarray, extent: tuple[float, float, float, float], step: float = 1.0
+    ) -> list[MapVector]:
+        """All vectors of the extent ``(xmin, xmax, ymin, ymax)`` (ego metres) around the pose."""
+        yaw = yaw_of(global_T_ego)
+        c, s = math.cos(yaw), math.sin(yaw)
+        tx, ty = float(global_T_ego[0, 3]), float(global_T_ego[1, 3])
+        # global -> ego (yaw only): R(-yaw) (p - t)
+        to_ego = [c, s, -s, c, -(c * tx + s * ty), -(-s * tx + c * ty)]
+        xmin, xmax, ymin, ymax = extent
+        region = box(xmin, ymin, xmax, ymax)
+        inner = box(
+            xmin + BOUNDARY_SHRINK_M, ymin + BOUNDARY_SHRINK_M, xmax - BOUNDARY_SHRINK_M, ymax - BOUNDARY_SHRINK_M
+        )
+        patch = self.patch(global_T_ego, extent)
+        lines: list[tuple[int, LineString]] = []
+        for layer in ("road_divider", "lane_divider"):
+            for g in self._records(layer, patch):
+                for part in _lines(affine_transform(g, to_ego).intersection(region)):
+                    lines.append((1, part))
+        for poly in self._records("ped_crossing", patch):
+            ring = np.asarray(affine_transform(poly.exterior, to_ego).coords)
+            edges = [LineString(ring[i : i + 2]) for i in range(len(ring) - 1)]
+            order = sorted(range(len(edges)), key=lambda i: -edges[i].length)[:2]
+            for i in sorted(order):
+                for part in _lines(edges[i].intersection(region)):
+                    lines.append((2, part))
+        for part in boundary_lines(*self._boundary_input(patch), to_ego, inner):
+            lines.append((3, part))
+        out = []
+        for cls, line in lines:
+            pts = resample_line(line, step)
+            if len(pts) >= 2:
+                out.append(MapVector(cls, pts, len(out) + 1))
+        return out
+
+
+class ScanVectorizer(MapVectorizer):
+    """The straightforward reference: scans every record of every layer for each sample and builds
+    the road union from the polygons that touch the patch, per sample (as the devkit explorer does).
+    Same outputs as :class:`MapVectorizer`; used to check it and to benchmark it."""
+
+    def __init__(self, source: MapSource) -> None:
+        self.source = source
+
+    def _records(self, layer: str, patch: Polygon) -> list[BaseGeometry]:
+        return [g for g in self.source.geometries(layer) if g.intersects(patch)]
+
+    def _boundary_input(self, patch: Polygon) -> tuple[dict[int, list[LineString]], list[LineString], list[int]]:
+        polygons = self._records("road_segment", patch) + self._records("lane", patch)
+        rings = [r for r in road_rings(polygons) if r.intersects(patch)] if polygons else []
+        return {i: [r] for i, r in enumerate(rings)}, rings, [1] * len(rings)

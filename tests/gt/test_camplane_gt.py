@@ -1,0 +1,102 @@
+"""Camera-plane ground truth (ASL targets) for the nuScenes rig, against the extrinsics by hand."""
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, box
+
+from bimapper.config import load_config
+from bimapper.geometry import BEVGrid, CameraPlaneGrid
+from bimapper.gt.camplane import camplane_gt, reference_camplane_gt
+from bimapper.gt.raster import one_hot, rasterise
+from bimapper.gt.vectors import MapVectorizer
+from bimapper.maps import InMemoryMapSource
+
+PLANE = CameraPlaneGrid(shape=(32, 88))
+BEV = BEVGrid.nuscenes()
+
+
+def _source(*dividers):
+    records = {
+        "road_segment": [box(-200, -200, 200, 200)],
+        "lane": [],
+        "ped_crossing": [],
+        "road_divider": list(dividers),
+        "lane_divider": [],
+    }
+    return MapVectorizer(InMemoryMapSource("plane-test", records))
+
+
+@pytest.fixture(scope="module")
+def targets(nuscenes_rig):
+    vec = _source(LineString([(-100, 2.0), (100, 2.0)]), LineString([(-100, 20.0), (100, 20.0)]))
+    e = nuscenes_rig.ego_T_cam().numpy().astype(np.float64)
+    return camplane_gt(vec, np.eye(4), e, PLANE, BEV), e
+
+
+def test_divider_at_y2_lands_on_the_rows_the_extrinsics_give(targets, nuscenes_rig):
+    (cover, valid), e = targets
+    front = nuscenes_rig.camera_names.index("CAM_FRONT")
+    r, t = e[front, :3, :3], e[front, :3, 3]
+    res_x, res_z = PLANE.res
+    for j in (10, 40, 80):  # three plane columns (z_c)
+        z = PLANE.zbound[0] + (j + 0.5) * res_z
+        # ego y of (x_c, h, z_c) = r[1,0] x_c + r[1,1] h + r[1,2] z_c + t_y = 2  ->  x_c
+        x = (2.0 - t[1] - r[1, 1] * PLANE.height - r[1, 2] * z) / r[1, 0]
+        row = int(np.floor((x - PLANE.xbound[0]) / res_x))
+        column = cover[front, 1, :, j]
+        assert column.argmax() in (row - 1, row, row + 1)
+        assert column[row] > 0.5
+    assert valid.all()
+
+
+def test_divider_outside_the_bev_patch_appears_in_side_planes(targets, nuscenes_rig):
+    (cover, _), _ = targets
+    names = nuscenes_rig.camera_names
+    far_left = [names.index("CAM_FRONT_LEFT"), names.index("CAM_BACK_LEFT")]
+    # y = 20 m is outside the 30 m wide BEV patch, but inside the left cameras' planes
+    assert all(cover[n, 1].sum() > 10 for n in far_left)
+    index, _ = rasterise(_source(LineString([(-100, 20.0), (100, 20.0)])).vectors(np.eye(4), BEV.extent), BEV)
+    assert (index == 0).all()
+
+
+def test_soft_coverage_is_a_distribution(targets):
+    (cover, _), _ = targets
+    assert cover.min() >= 0 and cover.max() <= 1
+    assert np.allclose(cover.sum(axis=1), 1.0)
+    assert ((cover[:, 1] > 0) & (cover[:, 1] < 1)).any()  # edge cells are fractional
+
+
+def test_cells_outside_the_map_are_invalid(nuscenes_rig):
+    records = {
+        "road_segment": [box(-5, -100, 100, 100)],
+        "lane": [],
+        "ped_crossing": [],
+        "road_divider": [],
+        "lane_divider": [],
+    }
+    vec = MapVectorizer(InMemoryMapSource("half", records))
+    cover, valid = camplane_gt(vec, np.eye(4), nuscenes_rig.ego_T_cam().numpy().astype(np.float64), PLANE, BEV)
+    back = nuscenes_rig.camera_names.index("CAM_BACK")
+    front = nuscenes_rig.camera_names.index("CAM_FRONT")
+    assert valid[front].all()
+    # CAM_BACK's plane starts 3 m behind the camera (ego x = -3 m); the map ends at ego x = -5 m
+    z = PLANE.zbound[0] + (np.arange(88) + 0.5) * PLANE.res[1]  # ego x = 0.03 - z_c for CAM_BACK
+    assert valid[back][:, z < 4.5].all() and not valid[back][:, z > 5.5].any()
+
+
+def test_reference_mode_reproduces_the_shifted_transform(nuscenes_rig):
+    e = nuscenes_rig.ego_T_cam().numpy().astype(np.float64)
+    vec = _source(LineString([(-100, 2.0), (100, 2.0)]))
+    index, _ = rasterise(vec.vectors(np.eye(4), BEV.extent), BEV)
+    ref, valid = reference_camplane_gt(one_hot(index, 4), e, PLANE, BEV)
+    ours, _ = camplane_gt(vec, np.eye(4), e, PLANE, BEV)
+    front = nuscenes_rig.camera_names.index("CAM_FRONT")
+    assert ref.shape == ours.shape and valid.all()
+    # R (p + t) instead of R p + t shifts the divider: the two targets disagree in CAM_FRONT's plane
+    shift = abs(int(ref[front, 1, :, 40].argmax()) - int(ours[front, 1, :, 40].argmax()))
+    assert shift >= 1
+
+
+def test_config_grid_sizes_drive_the_targets():
+    cfg = load_config("tiny-cpu")
+    assert cfg.camplane.asl_grid().shape == (16, 48)

@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+import torch
+
+from bimapper.config import load_config
+from bimapper.data import collate, validate
+from bimapper.errors import ConfigError
+from bimapper.gt.provider import GTProvider, WithGT
+from bimapper.synthetic.dataset import SyntheticDataset
+
+SMALL = ["data.synthetic.scenes={train: 2, val: 1}", "data.synthetic.frames=2", "data.synthetic.towns={train: 1}"]
+
+
+def test_targets_attach_in_the_batch_schema():
+    cfg = load_config(None, SMALL)
+    ds = WithGT(SyntheticDataset(cfg, "train"), GTProvider(cfg))
+    batch = collate([ds[0], ds[1]])
+    sizes = validate(batch)
+    assert (sizes["C"], sizes["Y"], sizes["X"], sizes["Xc"], sizes["Zc"]) == (4, 200, 400, 32, 88)
+    assert batch["bev_gt"].dtype == torch.uint8 and (batch["bev_gt"].sum(1) == 1).all()
+    assert torch.allclose(batch["camplane_gt"].sum(2), torch.ones(1))
+    assert batch["bev_gt"][:, 1:].sum() > 0  # the town has map elements around the ego
+
+
+def test_cache_round_trip_and_key(tmp_path, capsys):
+    from bimapper.cli import main
+
+    cfg = load_config(None, SMALL + [f"gt.cache={tmp_path}"])
+    provider = GTProvider(cfg)
+    sample = SyntheticDataset(cfg, "train").sample_geometry(1)
+    assert (
+        main(["prepare-gt", "--split", "train", "--out", str(tmp_path)] + sum([["--set", o] for o in SMALL], [])) == 0
+    )
+    assert "ground truth of 4 samples computed, 0 already cached" in capsys.readouterr().out
+    assert provider.path(provider.key(sample)).is_file()
+    cached = provider.targets(sample)
+    fresh = GTProvider(load_config(None, SMALL)).compute(sample)
+    assert np.array_equal(cached["bev_index"], fresh["bev_index"])
+    assert np.array_equal(cached["instances"], fresh["instances"])
+    assert np.allclose(cached["camplane"], fresh["camplane"], atol=1e-3)  # stored as float16
+    assert np.array_equal(cached["camplane_valid"], fresh["camplane_valid"])
+    assert (
+        main(["prepare-gt", "--split", "train", "--out", str(tmp_path)] + sum([["--set", o] for o in SMALL], [])) == 0
+    )
+    assert "0 samples computed, 4 already cached" in capsys.readouterr().out
+    other = GTProvider(load_config(None, SMALL + [f"gt.cache={tmp_path}", "gt.line_width=3"]))
+    assert other.key(sample) != provider.key(sample)
+
+
+def test_cam2bev_classes_are_refused():
+    with pytest.raises(ConfigError, match="data.classes: map ground truth produces the nuscenes-map classes"):
+        GTProvider(load_config(None, ["data.classes=cam2bev"]))
