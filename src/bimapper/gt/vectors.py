@@ -107,8 +107,9 @@ def boundary_lines(
 ) -> list[LineString]:
     """Boundary lines in the ego frame from the pieces of each ring near the patch.
 
-    ``counts[r]`` is the number of pieces of ring r. A ring entirely inside ``inner`` is kept whole (canonical start); otherwise its clipped pieces
-    are merged along the ring's direction, so every line starts where the ring enters the extent.
+    ``counts[r]`` is the number of pieces of ring r. A ring entirely inside ``inner`` is kept whole
+    (canonical start); otherwise its clipped pieces are merged along the ring's direction, so every
+    line starts where the ring enters the extent.
     """
     out = []
     for r, pieces in near.items():

@@ -90,7 +90,8 @@ def _gt(cfg, args: argparse.Namespace) -> int:
         f"ground truth (BEV {cfg.grid.build().shape} + {cfg.camplane.asl_grid().shape} planes of rig {cfg.data.rig}), "
         f"town of {f['records']} map records, {f['samples']} samples, one thread: indexed {f['indexed_ms']:.1f} ms, "
         f"scanning {f['scan_ms']:.1f} ms per sample (medians), {f['speedup']:.1f}x; identical rasters and plane "
-        f"targets in {f['identical']} of {f['samples']} samples; BEV raster alone: indexed {f['bev_indexed_ms']:.1f} ms, "
+        f"targets in {f['identical']} of {f['samples']} samples; "
+        f"BEV raster alone: indexed {f['bev_indexed_ms']:.1f} ms, "
         f"scanning {f['bev_scan_ms']:.1f} ms, {f['bev_speedup']:.1f}x"
     )
     if args.json:
