@@ -14,6 +14,7 @@ sampling of the ego BEV raster at ``R (p + t)``, zero outside the raster.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -62,7 +63,9 @@ def camplane_gt(
     zs = fine.zbound[0] + (np.arange(fine.shape[1]) + 0.5) * rz  # (Zf,) cell-centre z_c
 
     def ego(k: int) -> np.ndarray:  # (N, Xf, Zf) ego coordinate k (0 = x, 1 = y) of every fine sample
-        return o[:, k, None, None] + ex[:, k, None, None] * xs[None, :, None] + ez[:, k, None, None] * zs[None, None, :]
+        a = (o[:, k, None] + ex[:, k, None] * xs[None, :]).astype(np.float32)  # (N, Xf)
+        b = (ez[:, k, None] * zs[None, :]).astype(np.float32)  # (N, Zf)
+        return a[:, :, None] + b[:, None, :]
 
     gx, gy = ego(0), ego(1)
     corners = np.stack([g[:, [0, -1]][:, :, [0, -1]].ravel() for g in (gx, gy)], -1)  # footprints: parallelograms
@@ -79,8 +82,11 @@ def camplane_gt(
         band=_fine_thickness((thickness + 6) * res),
         instances=False,
     )
-    cols = ((gx - grid.xbound[0]) / FINE_RES_M).astype(np.int32)  # >= 0 by construction: floor == trunc
-    rows = ((gy - grid.ybound[0]) / FINE_RES_M).astype(np.int32)
+    inv = np.float32(1.0 / FINE_RES_M)
+    cols = ((gx - np.float32(grid.xbound[0])) * inv).astype(np.int32)  # >= 0 by construction: floor == trunc
+    rows = ((gy - np.float32(grid.ybound[0])) * inv).astype(np.int32)
+    np.clip(cols, 0, grid.nx - 1, out=cols)
+    np.clip(rows, 0, grid.ny - 1, out=rows)
     labels = index.ravel()[rows.ravel() * grid.nx + cols.ravel()].reshape(gx.shape)  # (N, Xf, Zf)
     n, xc, zc = labels.shape[0], plane.shape[0], plane.shape[1]
     cover = _coverage(labels, (n, xc, zc), supersample, num_classes)
@@ -94,11 +100,17 @@ def camplane_gt(
     return cover, valid
 
 
+@functools.lru_cache(maxsize=8)
+def _cell_offsets(n: int, xc: int, zc: int, s: int, k: int) -> np.ndarray:
+    """``cell index * k`` for every fine sample, in the fine samples' (N, Xc*s, Zc*s) order."""
+    cells = np.arange(n * xc * zc, dtype=np.int64).reshape(n, xc, 1, zc, 1) * k
+    return np.ascontiguousarray(np.broadcast_to(cells, (n, xc, s, zc, s))).ravel()
+
+
 def _coverage(labels: np.ndarray, shape: tuple[int, int, int], s: int, k: int) -> np.ndarray:
     """Fraction of each class among the s x s labels of every cell: ``(N, K, Xc, Zc)`` float32."""
     n, xc, zc = shape
-    cells = np.arange(n * xc * zc).reshape(n, xc, 1, zc, 1)
-    flat = np.broadcast_to(cells, (n, xc, s, zc, s)).ravel() * k + labels.reshape(n, xc, s, zc, s).ravel()
+    flat = _cell_offsets(n, xc, zc, s, k) + labels.ravel()
     counts = np.bincount(flat, minlength=n * xc * zc * k).reshape(n, xc, zc, k)
     return (counts.transpose(0, 3, 1, 2) / float(s * s)).astype(np.float32)
 
