@@ -209,15 +209,17 @@ class MapVectorizer:
 
 
 class ScanVectorizer(MapVectorizer):
-    """The straightforward reference: scans every record of every layer for each sample and builds
-    the road union from the polygons that touch the patch, per sample (as the devkit explorer does).
-    Same outputs as :class:`MapVectorizer`; used to check it and to benchmark it."""
+    """The straightforward reference, working the way the devkit's map explorer does: for each
+    sample it intersects every record of every layer it needs with the patch (no spatial index),
+    and builds the road union from the polygons that reach the patch. Same outputs as
+    :class:`MapVectorizer` (the unclipped records are kept where the intersection is not empty);
+    used to check it and to benchmark it."""
 
     def __init__(self, source: MapSource) -> None:
         self.source = source
 
     def _records(self, layer: str, patch: Polygon) -> list[BaseGeometry]:
-        return [g for g in self.source.geometries(layer) if g.intersects(patch)]
+        return [g for g in self.source.geometries(layer) if not g.intersection(patch).is_empty]
 
     def _boundary_input(self, patch: Polygon) -> tuple[dict[int, list[LineString]], list[LineString], list[int]]:
         polygons = self._records("road_segment", patch) + self._records("lane", patch)

@@ -1,6 +1,6 @@
 """``bimapper demo``: the main job on the embedded default.
 
-Until the ground truth and the training engine exist, it shows what is available: the resolved
+Until the training engine exists, it shows what is available: the resolved
 default configuration, the grids the model will use, the rig's camera-plane coverage (printed and
 drawn), a rendered synthetic-world sample, and it writes the resolved config and the pictures to
 ``--out``.
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {config_path}, {picture} and {sample_picture}")
     available = ", ".join(n for n in COMMANDS if n != "demo")
     print(f"commands available now: {available}. The synthetic end-to-end run (render, train, evaluate)")
-    print("replaces this overview once the map ground truth and the training engine are in.")
+    print("replaces this overview once the training engine is in.")
     return 0
 
 
