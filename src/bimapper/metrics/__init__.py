@@ -1,0 +1,49 @@
+"""Metrics (SPEC section 6): HDMapNet IoU and Chamfer, IoU by distance band, Cam2BEV confusion IoU."""
+
+from __future__ import annotations
+
+from bimapper.data.classes import ClassSet
+from bimapper.geometry import BEVGrid
+from bimapper.metrics.chamfer import MAX_DISTANCE_M, ChamferAccumulator, chamfer_sums
+from bimapper.metrics.confusion import ConfusionAccumulator
+from bimapper.metrics.iou import DEFAULT_BANDS, IoUAccumulator
+
+__all__ = [
+    "DEFAULT_BANDS",
+    "MAX_DISTANCE_M",
+    "BEVMetrics",
+    "ChamferAccumulator",
+    "ConfusionAccumulator",
+    "IoUAccumulator",
+    "chamfer_sums",
+]
+
+
+class BEVMetrics:
+    """Everything reported for BEV predictions of one split, by the class set's protocol.
+
+    nuScenes-map classes: IoU (overall and by band) and Chamfer; Cam2BEV classes: confusion IoU.
+    """
+
+    def __init__(self, classes: ClassSet, grid: BEVGrid, chamfer: bool = True) -> None:
+        self.classes, self.grid = classes, grid
+        fg = [i for i in range(classes.num_classes) if i != classes.background]
+        x_centres = grid.cell_centres()[0, :, 0]
+        if classes.background is None:
+            self.parts = {"confusion": ConfusionAccumulator(classes.num_classes, list(range(classes.num_classes)))}
+        else:
+            self.parts = {"iou": IoUAccumulator(classes.num_classes, fg, x_centres)}
+            if chamfer:
+                self.parts["chamfer"] = ChamferAccumulator(classes.num_classes, fg, grid.res)
+        self.samples = 0
+
+    def update(self, logits, gt, valid=None) -> None:
+        self.samples += int(logits.shape[0])
+        for part in self.parts.values():
+            part.update(logits, gt, valid)
+
+    def compute(self) -> dict:
+        out: dict = {"samples": self.samples, "classes": list(self.classes.names)}
+        for part in self.parts.values():
+            out.update(part.compute())
+        return out
