@@ -38,14 +38,38 @@ def test_config_prints_resolved_yaml_and_rejects_unknown_keys(capsys, tmp_path):
     assert "data.nope: unknown key" in capsys.readouterr().err
 
 
-def test_demo_writes_config_and_picture(capsys, tmp_path):
+def test_demo_runs_end_to_end_and_writes_its_report(capsys, tmp_path):
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--set", "data.rig=cam2bev-1_FRLR"]) == 0
+    small = [
+        "data.synthetic.scenes={train: 1, val: 1}",
+        "data.synthetic.frames=2",
+        "train.epochs=1",
+        "train.samples_per_epoch=2",
+        "train.batch_size=2",
+        "train.num_workers=0",
+        "train.val_samples=2",
+    ]
+    assert main(["demo", "--out", str(out), "--workers", "1", *sum([["--set", o] for o in small], [])]) == 0
     text = capsys.readouterr().out
-    assert "cam2bev-1_FRLR: 4 cameras" in text and "BEV grid     200 x 400" in text
-    assert load_config(out / "config.yaml").data.rig == "cam2bev-1_FRLR"
-    assert (out / "camera_planes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert (out / "synthetic_sample.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "held-out mIoU" in text and "Timings (s): render" in text
+    for name in (
+        "metrics.json",
+        "metrics.md",
+        "report.md",
+        "curves.png",
+        "panel.png",
+        "config.yaml",
+        "checkpoints/last.ckpt",
+        "timings.json",
+    ):
+        assert (out / name).is_file(), name
+    assert load_config(out / "config.yaml").name == "synthetic-demo"
+    assert "![panel](panel.png)" in (out / "report.md").read_text()
+
+
+def test_viz_camera_planes(capsys, tmp_path):
+    assert main(["viz", "camera-planes", "--set", "data.rig=cam2bev-1_FRLR", "--out", str(tmp_path / "p.png")]) == 0
+    assert (tmp_path / "p.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_bench_model_reports_parameters_macs_and_times(capsys, tmp_path):

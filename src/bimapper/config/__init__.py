@@ -26,6 +26,7 @@ from bimapper.config.schema import (
     LVConfig,
     ModelConfig,
     SyntheticConfig,
+    TrainConfig,
 )
 from bimapper.config.typed import from_data, to_data
 
@@ -42,6 +43,7 @@ __all__ = [
     "ModelConfig",
     "RESOLVED_CONFIG_NAME",
     "SyntheticConfig",
+    "TrainConfig",
     "CamPlaneConfig",
     "Config",
     "DataConfig",

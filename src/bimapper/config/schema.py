@@ -30,6 +30,7 @@ __all__ = [
     "LossConfig",
     "ModelConfig",
     "SyntheticConfig",
+    "TrainConfig",
 ]
 
 
@@ -223,6 +224,33 @@ class GTConfig:
 
 
 @dataclass
+class TrainConfig:
+    """Training recipe (SPEC section 5; paper defaults) and the engine's settings."""
+
+    epochs: int = 30
+    batch_size: int = 4  # global: DDP divides it over the processes
+    lr: float = 1e-3
+    weight_decay: float = 1e-7
+    milestones: tuple[int, ...] = (10,)  # epochs at which the LR is multiplied by gamma
+    gamma: float = 0.1
+    grad_clip: float = 35.0
+    num_workers: int = 2
+    samples_per_epoch: int | None = None  # train samples drawn per epoch (None = the whole split)
+    val_samples: int | None = None  # first N validation samples (None = all)
+    accelerator: str = "auto"
+    devices: int = 1
+    num_nodes: int = 1
+    precision: str = "auto"  # auto: bf16-mixed on GPU, 32-true on CPU
+    log_every_n_steps: int = 10
+
+    def validate(self, key: str) -> None:
+        if self.epochs < 1 or self.batch_size < 1 or self.devices < 1:
+            raise ConfigError(f"{key}: epochs, batch_size and devices must be >= 1")
+        if self.batch_size % (self.devices * self.num_nodes):
+            raise ConfigError(f"{key}.batch_size: {self.batch_size} is not divisible by devices x nodes")
+
+
+@dataclass
 class Config:
     """The root of the tree: one experiment."""
 
@@ -234,3 +262,4 @@ class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     loss: LossConfig = field(default_factory=LossConfig)
     gt: GTConfig = field(default_factory=GTConfig)
+    train: TrainConfig = field(default_factory=TrainConfig)

@@ -1,75 +1,91 @@
-"""``bimapper demo``: the main job on the embedded default.
+"""``bimapper demo``: the main job on the embedded default, end to end.
 
-Until the training engine exists, it shows what is available: the resolved
-default configuration, the grids the model will use, the rig's camera-plane coverage (printed and
-drawn), a rendered synthetic-world sample, and it writes the resolved config and the pictures to
-``--out``.
+Renders and caches the synthetic world (train towns and held-out val towns), trains the
+``synthetic-demo`` preset, evaluates it with the paper's protocol on the held-out towns, and writes
+``DIR/metrics.json``, ``DIR/metrics.md``, ``DIR/report.md`` (metrics, timings, curves, a panel),
+``DIR/curves.png``, ``DIR/panel.png`` and ``DIR/checkpoints/``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import time
 from pathlib import Path
 
 from bimapper import __version__
-from bimapper.cli.app import COMMANDS, command
-from bimapper.cli.commands.common import add_config_arguments, config_from_args
-from bimapper.config import save_config
-from bimapper.data import get_class_set
-from bimapper.rigs import load_rig
-from bimapper.viz.footprints import camplane_coverage, plot_camplane_footprints
+from bimapper.cli.app import command
+from bimapper.cli.commands.common import add_config_arguments
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
     add_config_arguments(parser)
+    parser.set_defaults(config="synthetic-demo")
     parser.add_argument("--out", default="runs/demo", help="output folder (default: runs/demo)")
+    parser.add_argument("--workers", type=int, default=2, help="rendering processes")
 
 
-@command("demo", "Run the main job on the embedded default (currently: show the set-up)", _arguments)
+@command("demo", "Render the synthetic world, train the demo model, evaluate on held-out towns, report", _arguments)
 def run(args: argparse.Namespace) -> int:
-    cfg = config_from_args(args)
+    import torch
+
+    from bimapper.cli.commands.common import config_from_args
+    from bimapper.cli.commands.synth import render_split
+    from bimapper.config import apply_overrides, config_from_dict, to_data
+    from bimapper.data.batch import collate
+    from bimapper.data.classes import get_class_set
+    from bimapper.engine import make_dataset, train
+    from bimapper.engine.evaluate import evaluate
+    from bimapper.viz.panels import plot_curves, plot_prediction
+
     out = Path(args.out)
-    rig = load_rig(cfg.data.rig).resized(cfg.data.image_size_hw)
-    bev = cfg.grid.build()
-    ipm, asl = cfg.camplane.ipm_grid(), cfg.camplane.asl_grid()
-    classes = get_class_set(cfg.data.classes)
-    print(f"bimapper {__version__} - config '{cfg.name}'")
-    print(f"  dataset      {cfg.data.dataset}, classes {list(classes.names)}")
-    print(
-        f"  rig          {rig.name}: {len(rig)} cameras, model input {rig.image_size_hw[1]} x {rig.image_size_hw[0]} px"
+    base = config_from_args(args)
+    cfg = config_from_dict(
+        apply_overrides(to_data(base), [f"data.synthetic.cache={out / 'data'}", f"gt.cache={out / 'gt'}"])
     )
-    print(
-        f"  BEV grid     {bev.shape[0]} x {bev.shape[1]} cells (Y x X) at {bev.res[0]:g} x {bev.res[1]:g} m, "
-        f"x {bev.xbound[:2]}, y {bev.ybound[:2]}"
+    times: dict[str, float] = {}
+    start = time.perf_counter()
+    for split in ("train", "val"):
+        render_split(cfg, split, out / "data", args.workers)
+    times["render"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    trainer, task = train(cfg, out)
+    times["train"] = time.perf_counter() - start  # includes ground truth, computed and cached on first use
+
+    start = time.perf_counter()
+    metrics = evaluate(task.model, cfg, "val", out, checkpoint=str(out / "checkpoints" / "last.ckpt"))
+    times["eval"] = time.perf_counter() - start
+
+    plot_curves(out / "csv" / "metrics.csv", out / "curves.png")
+    val = make_dataset(cfg, "val")
+    batch = collate([val[0]])
+    task.model.eval()
+    with torch.no_grad():
+        outputs = task.model(batch)
+    plot_prediction(
+        batch, outputs, get_class_set(cfg.data.classes), cfg.grid.build(), cfg.camplane.ipm_grid(), out / "panel.png"
     )
-    print(f"  model grids  intermediate {bev.scaled(2).shape}, GV MLP {bev.scaled(4).shape}")
-    print(
-        f"  camera plane y_c = {ipm.height:g} m, x_c {ipm.xbound}, z_c {ipm.zbound}: IPM {ipm.shape}, ASL {asl.shape}"
-    )
-    xy, seen = camplane_coverage(rig, asl)
-    print("  camera-plane cells seen by each camera (ASL grid) and their ego footprint:")
-    for i, cam in enumerate(rig.cameras):
-        pts = xy[i][seen[i]]
-        span = (
-            f"x [{pts[:, 0].min():6.1f}, {pts[:, 0].max():6.1f}] y [{pts[:, 1].min():6.1f}, {pts[:, 1].max():6.1f}] m"
-            if len(pts)
-            else "none"
-        )
-        print(f"    {cam.name:<18}{seen[i].float().mean():6.1%}  {span}")
-    config_path = save_config(cfg, out)
-    picture = plot_camplane_footprints(rig, bev, ipm.with_shape((64, 176)), out / "camera_planes.png")
-    sample_picture = _synthetic_sample(cfg, out / "synthetic_sample.png")
-    print(f"wrote {config_path}, {picture} and {sample_picture}")
-    available = ", ".join(n for n in COMMANDS if n != "demo")
-    print(f"commands available now: {available}. The synthetic end-to-end run (render, train, evaluate)")
-    print("replaces this overview once the training engine is in.")
+    times["total"] = sum(times.values())
+    (out / "timings.json").write_text(json.dumps(times, indent=2))
+    report = [
+        f"# bimapper {__version__} demo: {cfg.name}",
+        "",
+        f"Synthetic world, rig {cfg.data.rig}, {cfg.data.synthetic.towns['train']} train towns "
+        f"({cfg.data.synthetic.scenes['train']} scenes x {cfg.data.synthetic.frames} frames) and "
+        f"{cfg.data.synthetic.towns['val']} held-out val towns; {cfg.train.epochs} epochs of "
+        f"{cfg.train.samples_per_epoch} samples, batch {cfg.train.batch_size}, model {cfg.model.name} "
+        f"(C = {cfg.model.channels}, images {cfg.data.image_size_hw}).",
+        "",
+        "Timings (s): " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()),
+        "",
+        (out / "metrics.md").read_text(),
+        "![curves](curves.png)",
+        "",
+        "![panel](panel.png)",
+        "",
+    ]
+    (out / "report.md").write_text("\n".join(report))
+    print("\n".join(report))
+    print(f"held-out mIoU {100 * metrics['miou']:.1f}; wrote {out}/report.md, metrics.json, checkpoints/")
     return 0
-
-
-def _synthetic_sample(cfg, path: Path) -> Path:
-    """Render the first validation sample of the synthetic world and draw it."""
-    from bimapper.synthetic.dataset import SyntheticDataset, _town
-    from bimapper.viz.synthetic import plot_synthetic_sample
-
-    sample = SyntheticDataset(cfg, "val")[0]
-    return plot_synthetic_sample(sample, _town(cfg.seed, "val", 0), path)

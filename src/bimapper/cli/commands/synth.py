@@ -81,8 +81,16 @@ def run(args: argparse.Namespace) -> int:
     info_path.write_text(json.dumps(info, indent=1))
     save_config(cfg, out)
     split = args.split
+    rendered, skipped = render_split(cfg, split, out, args.workers)
+    print(f"{split}: {rendered} samples rendered, {skipped} already there, in {out}")
+    return 0
+
+
+def render_split(cfg: Config, split: str, out: Path, workers: int = 1) -> tuple[int, int]:
+    """Render ``split`` of ``cfg``'s synthetic world into ``out`` (maps + samples); skips finished samples.
+    Returns (rendered, skipped)."""
     scenes, frames = cfg.data.synthetic.scenes[split], cfg.data.synthetic.frames
-    (out / "maps").mkdir(exist_ok=True)
+    (out / "maps").mkdir(parents=True, exist_ok=True)
     for t in range(min(cfg.data.synthetic.towns[split], scenes)):
         map_id = town_map_id(cfg.seed, split, t)
         source = synthetic_map(map_id)
@@ -95,15 +103,13 @@ def run(args: argparse.Namespace) -> int:
         if not (sample_dir(out, split, s, f) / "sample.json").is_file()
     ]
     skipped = scenes * frames - len(todo)
-    bar = tqdm(total=len(todo), desc=f"synth {split}", unit="sample")
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
-            for _ in pool.map(_render_one, todo, chunksize=4):
+    with tqdm(total=len(todo), desc=f"synth {split}", unit="sample") as bar:
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                for _ in pool.map(_render_one, todo, chunksize=4):
+                    bar.update()
+        else:
+            for job in todo:
+                _render_one(job)
                 bar.update()
-    else:
-        for job in todo:
-            _render_one(job)
-            bar.update()
-    bar.close()
-    print(f"{split}: {len(todo)} samples rendered, {skipped} already there, in {out}")
-    return 0
+    return len(todo), skipped

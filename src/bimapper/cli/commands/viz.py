@@ -12,8 +12,11 @@ from bimapper.viz.synthetic import plot_synthetic_sample
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "what", choices=["synthetic", "gt"], help="what to draw: a synthetic sample, or its ground truth"
+        "what",
+        choices=["synthetic", "gt", "prediction", "camera-planes"],
+        help="a synthetic sample, its ground truth, a checkpoint's prediction for it, or the rig's camera planes",
     )
+    parser.add_argument("--checkpoint", help="for 'prediction': the checkpoint (its config is used)")
     add_config_arguments(parser)
     parser.add_argument("--split", default="train", choices=["train", "val", "test"])
     parser.add_argument("--index", type=int, default=0, help="sample index in the split")
@@ -26,7 +29,17 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     _arguments,
 )
 def run(args: argparse.Namespace) -> int:
+    if args.what == "prediction":
+        return _prediction(args)
     cfg = config_from_args(args)
+    if args.what == "camera-planes":
+        from bimapper.rigs import load_rig
+        from bimapper.viz.footprints import plot_camplane_footprints
+
+        rig = load_rig(cfg.data.rig).resized(cfg.data.image_size_hw)
+        path = plot_camplane_footprints(rig, cfg.grid.build(), cfg.camplane.ipm_grid().with_shape((64, 176)), args.out)
+        print(f"wrote {path}")
+        return 0
     ds = SyntheticDataset(cfg, args.split)
     sample = ds[args.index]
     if args.what == "gt":
@@ -48,4 +61,30 @@ def run(args: argparse.Namespace) -> int:
     scene, _ = ds.index(args.index)
     town = _town(cfg.seed, args.split, scene % cfg.data.synthetic.towns[args.split])
     print(f"wrote {plot_synthetic_sample(sample, town, args.out)}")
+    return 0
+
+
+def _prediction(args: argparse.Namespace) -> int:
+    import torch
+
+    from bimapper.config import apply_overrides, config_from_dict, to_data
+    from bimapper.data.batch import collate
+    from bimapper.data.classes import get_class_set
+    from bimapper.engine import make_dataset
+    from bimapper.engine.module import BiMapperTask
+    from bimapper.errors import ConfigError
+    from bimapper.viz.panels import plot_prediction
+
+    if not args.checkpoint:
+        raise ConfigError("--checkpoint: required for 'viz prediction'")
+    task = BiMapperTask.from_checkpoint(args.checkpoint)
+    cfg = config_from_dict(apply_overrides(to_data(task.cfg), args.overrides))
+    batch = collate([make_dataset(cfg, args.split)[args.index]])
+    task.model.eval()
+    with torch.no_grad():
+        out = task.model(batch)
+    path = plot_prediction(
+        batch, out, get_class_set(cfg.data.classes), cfg.grid.build(), cfg.camplane.ipm_grid(), args.out
+    )
+    print(f"wrote {path}")
     return 0

@@ -1,0 +1,60 @@
+"""``bimapper train`` and ``bimapper eval``."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from bimapper.cli.app import command
+from bimapper.cli.commands.common import add_config_arguments, config_from_args
+
+
+def _train_arguments(parser: argparse.ArgumentParser) -> None:
+    add_config_arguments(parser)
+    parser.add_argument("--out", help="run folder (default: runs/<name>-<time>)")
+    parser.add_argument("--resume", help="checkpoint to resume from (optimizer, scheduler, epoch, RNG)")
+
+
+@command("train", "Train a model (Lightning; CPU, GPU, multi-GPU DDP)", _train_arguments)
+def run_train(args: argparse.Namespace) -> int:
+    from bimapper.engine import train
+
+    cfg = config_from_args(args)
+    out = Path(args.out or f"runs/{cfg.name}-{time.strftime('%Y%m%d-%H%M%S')}")
+    trainer, _ = train(cfg, out, resume=args.resume)
+    print(f"trained {trainer.current_epoch} epochs; checkpoints in {out / 'checkpoints'}")
+    return 0
+
+
+def _eval_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", help="checkpoint file (its config is used)")
+    add_config_arguments(parser)
+    parser.add_argument("--split", default="val", choices=["train", "val", "test"])
+    parser.add_argument("--out", required=True, help="folder for metrics.json and metrics.md")
+    parser.add_argument("--limit", type=int, help="evaluate the first N samples only")
+    parser.add_argument("--gt-as-pred", action="store_true", help="protocol self-check: IoU 1, CD 0")
+
+
+@command("eval", "Evaluate a checkpoint with the paper's protocol (IoU, Chamfer)", _eval_arguments)
+def run_eval(args: argparse.Namespace) -> int:
+    from bimapper.config import apply_overrides, config_from_dict, to_data
+    from bimapper.engine.evaluate import evaluate
+    from bimapper.engine.module import BiMapperTask
+
+    if args.checkpoint:
+        task = BiMapperTask.from_checkpoint(args.checkpoint)
+        cfg = config_from_dict(apply_overrides(to_data(task.cfg), args.overrides))
+        model = task.model
+    else:
+        cfg, model = config_from_args(args), None
+        if not args.gt_as_pred:
+            from bimapper.errors import ConfigError
+
+            raise ConfigError("--checkpoint: required unless --gt-as-pred")
+    m = evaluate(
+        model, cfg, args.split, args.out, gt_as_pred=args.gt_as_pred, limit=args.limit, checkpoint=args.checkpoint or ""
+    )
+    print(Path(args.out, "metrics.md").read_text())
+    print(f"mIoU {100 * m['miou']:.1f} on {m['samples']} samples; wrote {args.out}/metrics.json")
+    return 0

@@ -1,0 +1,75 @@
+"""Building the Lightning trainer for a config and running training."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import lightning as L
+import torch
+from lightning.pytorch.callbacks import LearningRateMonitor, ModelCheckpoint
+from lightning.pytorch.loggers import CSVLogger, TensorBoardLogger
+from lightning.pytorch.strategies import DDPStrategy
+
+from bimapper.config import Config, save_config
+from bimapper.engine.data import BiMapperData
+from bimapper.engine.module import BiMapperTask
+
+__all__ = ["make_trainer", "train"]
+
+
+def _precision(cfg: Config) -> str:
+    if cfg.train.precision != "auto":
+        return cfg.train.precision
+    return "bf16-mixed" if torch.cuda.is_available() and cfg.train.accelerator in ("auto", "gpu", "cuda") else "32-true"
+
+
+def make_trainer(cfg: Config, run_dir: Path, **overrides) -> L.Trainer:
+    """A trainer writing checkpoints, TensorBoard and CSV logs under ``run_dir``."""
+    t = cfg.train
+    strategy = "auto"
+    if t.devices * t.num_nodes > 1:
+        # some parameters get no gradient in some phases (the LV AML head before aml.start_epoch)
+        strategy = DDPStrategy(find_unused_parameters=True, process_group_backend=None)
+    kwargs = dict(
+        max_epochs=t.epochs,
+        accelerator=t.accelerator,
+        devices=t.devices,
+        num_nodes=t.num_nodes,
+        strategy=strategy,
+        precision=_precision(cfg),
+        gradient_clip_val=t.grad_clip,
+        log_every_n_steps=t.log_every_n_steps,
+        default_root_dir=str(run_dir),
+        logger=[
+            TensorBoardLogger(str(run_dir), name="tensorboard", version=""),
+            CSVLogger(str(run_dir), name="csv", version=""),
+        ],
+        callbacks=[
+            ModelCheckpoint(
+                dirpath=str(run_dir / "checkpoints"),
+                save_last=True,
+                save_top_k=-1,
+                filename="epoch{epoch:03d}",
+                auto_insert_metric_name=False,
+            ),
+            LearningRateMonitor(logging_interval="epoch"),
+        ],
+        enable_progress_bar=True,
+        num_sanity_val_steps=0,
+    )
+    kwargs.update(overrides)
+    return L.Trainer(**kwargs)
+
+
+def train(
+    cfg: Config, run_dir: str | Path, resume: str | None = None, **trainer_overrides
+) -> tuple[L.Trainer, BiMapperTask]:
+    """Train ``cfg`` into ``run_dir`` (resolved config, checkpoints/, logs); resume from a checkpoint."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    save_config(cfg, run_dir)
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
+    task = BiMapperTask(cfg)
+    trainer = make_trainer(cfg, run_dir, **trainer_overrides)
+    trainer.fit(task, datamodule=BiMapperData(cfg), ckpt_path=resume)
+    return trainer, task

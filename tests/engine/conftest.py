@@ -1,0 +1,33 @@
+import pytest
+
+TINY = [
+    "data.synthetic.scenes={train: 2, val: 1, test: 1}",
+    "data.synthetic.frames=2",
+    "data.synthetic.towns={train: 1, val: 1, test: 1}",
+    "gt.line_width=2",
+    "train.epochs=2",
+    "train.samples_per_epoch=2",
+    "train.batch_size=2",
+    "train.num_workers=0",
+    "train.val_samples=2",
+    "train.log_every_n_steps=1",
+    "model.aml.start_epoch=1",
+]
+
+
+@pytest.fixture(scope="session")
+def tiny_overrides(tmp_path_factory):
+    """The tiny preset on a tiny synthetic set, with shared render and GT caches."""
+    root = tmp_path_factory.mktemp("tiny-data")
+    return TINY + [f"data.synthetic.cache={root / 'data'}", f"gt.cache={root / 'gt'}"]
+
+
+@pytest.fixture(scope="session")
+def trained_run(tmp_path_factory, tiny_overrides):
+    """One tiny training run through the CLI (2 epochs, crossing the AML start epoch)."""
+    from bimapper.cli import main
+
+    run = tmp_path_factory.mktemp("run")
+    sets = sum([["--set", o] for o in tiny_overrides], [])
+    assert main(["train", "--config", "tiny-cpu", *sets, "--out", str(run)]) == 0
+    return run
