@@ -103,3 +103,15 @@ def test_yaml_off_is_a_string_not_false(tmp_path):
     cfg = load_config(tmp_path / "c.yaml")
     assert cfg.model.aml.mode == "off" and cfg.model.asl.enabled is False
     assert parse_override("x=yes") == (["x"], "yes")
+
+
+def test_every_shipped_config_validates():
+    import pathlib
+
+    folder = pathlib.Path(__file__).resolve().parents[1] / "configs"
+    names = sorted(p.stem for p in folder.glob("*.yaml"))
+    assert {"synthetic-demo", "synthetic", "nuscenes-paper", "cam2bev-paper", "tiny-cpu"} <= set(names)
+    for name in names:
+        cfg = load_config(folder / f"{name}.yaml")
+        cfg.grid.build().check_divisible(8)
+    assert load_config("cam2bev-paper").grid.build().shape == (256, 512)

@@ -1,6 +1,7 @@
 """``bimapper demo``: the main job on the embedded default, end to end.
 
-Renders and caches the synthetic world (train towns and held-out val towns), trains the
+Renders and caches the synthetic world (train towns and held-out val towns), caches its map
+ground truth, trains the
 ``synthetic-demo`` preset, evaluates it with the paper's protocol on the held-out towns, and writes
 ``DIR/metrics.json``, ``DIR/metrics.md``, ``DIR/report.md`` (metrics, timings, curves, a panel),
 ``DIR/curves.png``, ``DIR/panel.png`` and ``DIR/checkpoints/``.
@@ -30,6 +31,7 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from bimapper.cli.commands.common import config_from_args
+    from bimapper.cli.commands.prepare_gt import prepare_samples
     from bimapper.cli.commands.synth import render_split
     from bimapper.config import apply_overrides, config_from_dict, to_data
     from bimapper.data.batch import collate
@@ -50,8 +52,15 @@ def run(args: argparse.Namespace) -> int:
     times["render"] = time.perf_counter() - start
 
     start = time.perf_counter()
+    for split in ("train", "val"):
+        n = cfg.data.synthetic.scenes[split] * cfg.data.synthetic.frames
+        for chunk in range(0, n, 8):
+            prepare_samples((cfg, split, range(chunk, min(chunk + 8, n))))
+    times["ground truth"] = time.perf_counter() - start
+
+    start = time.perf_counter()
     trainer, task = train(cfg, out)
-    times["train"] = time.perf_counter() - start  # includes ground truth, computed and cached on first use
+    times["train"] = time.perf_counter() - start
 
     start = time.perf_counter()
     metrics = evaluate(task.model, cfg, "val", out, checkpoint=str(out / "checkpoints" / "last.ckpt"))

@@ -28,7 +28,8 @@ def _dataset(cfg: Config, split: str):
     return SyntheticDataset(cfg, split)
 
 
-def _work(job: tuple[Config, str, range]) -> tuple[int, int]:
+def prepare_samples(job: tuple[Config, str, range]) -> tuple[int, int]:
+    """Compute and store the targets of samples ``indices`` of ``split``; returns (computed, skipped)."""
     cfg, split, indices = job
     ds, provider = _dataset(cfg, split), GTProvider(cfg)
     done = skipped = 0
@@ -57,12 +58,12 @@ def run(args: argparse.Namespace) -> int:
     with tqdm(total=len(ds), desc=f"gt {args.split}", unit="sample") as bar:
         if args.workers > 1:
             with ProcessPoolExecutor(args.workers) as pool:
-                for d, s in pool.map(_work, [(cfg, args.split, c) for c in chunks]):
+                for d, s in pool.map(prepare_samples, [(cfg, args.split, c) for c in chunks]):
                     done, skipped = done + d, skipped + s
                     bar.update(d + s)
         else:
             for c in chunks:
-                d, s = _work((cfg, args.split, c))
+                d, s = prepare_samples((cfg, args.split, c))
                 done, skipped = done + d, skipped + s
                 bar.update(d + s)
     print(f"{args.split}: ground truth of {done} samples computed, {skipped} already cached, in {cfg.gt.cache}")
