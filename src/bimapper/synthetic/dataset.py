@@ -37,7 +37,16 @@ from bimapper.synthetic.render import Lighting, RenderConfig, Renderer
 from bimapper.synthetic.scene import Scene, SceneConfig, make_scene
 from bimapper.synthetic.town import Town, generate_town, seed_for, town_map_id
 
-__all__ = ["SyntheticDataset", "synthetic_map", "render_sample", "sample_dir", "write_sample", "read_sample"]
+__all__ = [
+    "SyntheticDataset",
+    "synthetic_map",
+    "render_sample",
+    "sample_geometry",
+    "scene_of",
+    "sample_dir",
+    "write_sample",
+    "read_sample",
+]
 
 SPLITS = ("train", "val", "test")
 _MAP_ID = re.compile(r"^synth-s(\d+)-(train|val|test)-t(\d+)$")
@@ -71,49 +80,58 @@ def _scene(
     return make_scene(_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg)
 
 
-def render_sample(cfg: Config, split: str, scene: int, frame: int) -> dict[str, Any]:
-    """Render one sample (numpy arrays, no batch axis) of the synthetic world."""
-    sc_cfg = cfg.data.synthetic
-    if split not in sc_cfg.towns:
-        raise ConfigError(f"data.synthetic.towns: no split '{split}'; splits: {', '.join(sc_cfg.towns)}")
-    seed = cfg.seed
-    sc = _scene(
-        seed,
-        split,
-        scene,
-        sc_cfg.towns[split],
-        cfg.data.rig,
-        sc_cfg.frames,
-        sc_cfg.calibration_jitter,
-        sc_cfg.body_motion,
+def scene_of(cfg: Config, split: str, scene: int) -> Scene:
+    """Scene ``scene`` of ``split`` for ``cfg`` (cached): its town index, poses, times and jittered rig."""
+    sc = cfg.data.synthetic
+    if split not in sc.towns:
+        raise ConfigError(f"data.synthetic.towns: no split '{split}'; splits: {', '.join(sc.towns)}")
+    return _scene(
+        cfg.seed, split, scene, sc.towns[split], cfg.data.rig, sc.frames, sc.calibration_jitter, sc.body_motion
     )
-    town = _town(seed, split, sc.town_index)
-    renderer = Renderer(town, RenderConfig(supersample=sc_cfg.supersample))
-    light = Lighting.random(np.random.default_rng(seed_for("light", seed, split, scene)))
-    pose, t = sc.poses[frame], float(sc.times[frame])
+
+
+def sample_geometry(cfg: Config, split: str, scene: int, frame: int) -> dict[str, Any]:
+    """A sample without images (numpy): ``intrinsics``, ``ego_T_cam``, ``ego_pose`` and ``meta``."""
+    sc = scene_of(cfg, split, scene)
     rig = sc.rig.resized(cfg.data.image_size_hw)
-    out = renderer.render(pose, rig, t, light, noise_seed=seed_for("noise", seed, split, scene, frame))
-    sample: dict[str, Any] = {
-        "images": np.ascontiguousarray(out["images"].transpose(0, 3, 1, 2)),
+    return {
         "intrinsics": rig.intrinsics().numpy(),
         "ego_T_cam": rig.ego_T_cam().numpy(),
-        "ego_pose": pose.astype(np.float64),
+        "ego_pose": sc.poses[frame].astype(np.float64),
+        "meta": {
+            "sample_token": f"synth-s{cfg.seed}-{split}-{scene:04d}-{frame:03d}",
+            "map_id": town_map_id(cfg.seed, split, sc.town_index),
+            "camera_names": list(rig.camera_names),
+            "dataset": "synthetic",
+            "split": split,
+            "scene": scene,
+            "frame": frame,
+        },
     }
-    if sc_cfg.ipm_size_hw is not None:
-        rig_ipm = sc.rig.resized(sc_cfg.ipm_size_hw)
+
+
+def render_sample(cfg: Config, split: str, scene: int, frame: int) -> dict[str, Any]:
+    """Render one sample (numpy arrays, no batch axis) of the synthetic world."""
+    sample = sample_geometry(cfg, split, scene, frame)
+    sc = scene_of(cfg, split, scene)
+    seed = cfg.seed
+    renderer = Renderer(_town(seed, split, sc.town_index), RenderConfig(supersample=cfg.data.synthetic.supersample))
+    light = Lighting.random(np.random.default_rng(seed_for("light", seed, split, scene)))
+    pose, t = sample["ego_pose"], float(sc.times[frame])
+    rig = sc.rig.resized(cfg.data.image_size_hw)
+    out = renderer.render(pose, rig, t, light, noise_seed=seed_for("noise", seed, split, scene, frame))
+    sample["images"] = np.ascontiguousarray(out["images"].transpose(0, 3, 1, 2))
+    ipm_size = cfg.data.synthetic.ipm_size_hw
+    if ipm_size is not None:
+        rig_ipm = sc.rig.resized(ipm_size)
         ipm = renderer.render(pose, rig_ipm, t, light, noise_seed=seed_for("noise-ipm", seed, split, scene, frame))
         sample["images_ipm"] = np.ascontiguousarray(ipm["images"].transpose(0, 3, 1, 2))
         sample["intrinsics_ipm"] = rig_ipm.intrinsics().numpy()
-    sample["meta"] = {
-        "sample_token": f"synth-s{seed}-{split}-{scene:04d}-{frame:03d}",
-        "map_id": town_map_id(seed, split, sc.town_index),
-        "camera_names": list(rig.camera_names),
-        "dataset": "synthetic",
-        "split": split,
-        "scene": scene,
-        "frame": frame,
+    return {
+        k: sample[k]
+        for k in ("images", "intrinsics", "ego_T_cam", "ego_pose", "images_ipm", "intrinsics_ipm", "meta")
+        if k in sample
     }
-    return sample
 
 
 def sample_dir(root: str | Path, split: str, scene: int, frame: int) -> Path:
@@ -179,6 +197,10 @@ def read_sample(root: str | Path, split: str, scene: int, frame: int) -> dict[st
     return sample
 
 
+def _tensors(raw: dict[str, Any]) -> dict[str, Any]:
+    return {k: (torch.from_numpy(v) if isinstance(v, np.ndarray) else v) for k, v in raw.items()}
+
+
 class SyntheticDataset(Dataset):
     """``split`` of the synthetic world for ``cfg``: ``scenes[split] x frames`` samples.
 
@@ -210,49 +232,13 @@ class SyntheticDataset(Dataset):
             raw = read_sample(self.cache, self.split, scene, frame)
         else:
             raw = render_sample(self.cfg, self.split, scene, frame)
-        return {k: (torch.from_numpy(v) if isinstance(v, np.ndarray) else v) for k, v in raw.items()}
+        return _tensors(raw)
 
     def sample_geometry(self, i: int) -> dict[str, Any]:
         """Item ``i`` without images: ``ego_pose``, ``ego_T_cam``, ``intrinsics`` and ``meta`` (what ground
         truth needs), without rendering."""
-        scene, frame = self.index(i)
-        sc = self.cfg.data.synthetic
-        s = _scene(
-            self.cfg.seed,
-            self.split,
-            scene,
-            sc.towns[self.split],
-            self.cfg.data.rig,
-            sc.frames,
-            sc.calibration_jitter,
-            sc.body_motion,
-        )
-        rig = s.rig.resized(self.cfg.data.image_size_hw)
-        return {
-            "ego_pose": torch.from_numpy(s.poses[frame].astype(np.float64)),
-            "ego_T_cam": rig.ego_T_cam(),
-            "intrinsics": rig.intrinsics(),
-            "meta": {
-                "sample_token": f"synth-s{self.cfg.seed}-{self.split}-{scene:04d}-{frame:03d}",
-                "map_id": town_map_id(self.cfg.seed, self.split, s.town_index),
-                "camera_names": list(rig.camera_names),
-                "dataset": "synthetic",
-                "split": self.split,
-                "scene": scene,
-                "frame": frame,
-            },
-        }
+        return _tensors(sample_geometry(self.cfg, self.split, *self.index(i)))
 
     def rig(self, scene: int) -> Rig:
         """The (jittered) calibration of ``scene`` at the rig's native image size."""
-        sc = self.cfg.data.synthetic
-        return _scene(
-            self.cfg.seed,
-            self.split,
-            scene,
-            sc.towns[self.split],
-            self.cfg.data.rig,
-            sc.frames,
-            sc.calibration_jitter,
-            sc.body_motion,
-        ).rig
+        return scene_of(self.cfg, self.split, scene).rig
