@@ -119,7 +119,7 @@ class BiMapperTask(L.LightningModule):
     @classmethod
     def from_checkpoint(cls, path: str, map_location: str = "cpu") -> BiMapperTask:
         """Rebuild the task (config, model weights) from a checkpoint file."""
-        ckpt = torch.load(path, map_location=map_location, weights_only=False)
+        ckpt = torch.load(path, map_location=map_location, weights_only=True)
         task = cls(config_from_dict(ckpt[CHECKPOINT_KEY]["config"]))
         task.load_state_dict(ckpt["state_dict"])
         return task

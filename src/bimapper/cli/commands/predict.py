@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
 
     task = BiMapperTask.from_checkpoint(args.checkpoint)
     cfg = task.cfg
-    trained = torch.load(args.checkpoint, map_location="cpu", weights_only=False)[CHECKPOINT_KEY]["rig"]
+    trained = torch.load(args.checkpoint, map_location="cpu", weights_only=True)[CHECKPOINT_KEY]["rig"]
     calib = load_rig(args.calib)
     _check_rig(calib, trained)
     if len(args.images) != len(calib):
