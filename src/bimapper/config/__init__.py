@@ -9,6 +9,7 @@ from bimapper.config.io import (
     parse_override,
     resolve_config_path,
     save_config,
+    with_overrides,
 )
 from bimapper.config.schema import (
     AMLConfig,
@@ -57,4 +58,5 @@ __all__ = [
     "resolve_config_path",
     "save_config",
     "to_data",
+    "with_overrides",
 ]

@@ -23,6 +23,7 @@ from bimapper.config.typed import from_data, to_data
 from bimapper.errors import ConfigError
 
 __all__ = [
+    "with_overrides",
     "load_config",
     "config_from_dict",
     "parse_override",
@@ -146,6 +147,11 @@ def config_from_dict(data: dict[str, Any], overrides: Iterable[str] = ()) -> Con
     The data is laid over the defaults first, so an override can only name keys the schema has.
     """
     return from_data(Config, apply_overrides(_merge(to_data(Config()), data), overrides))
+
+
+def with_overrides(config: Config, overrides: Iterable[str]) -> Config:
+    """``config`` with dotted overrides applied, validated again."""
+    return config_from_dict(to_data(config), overrides)
 
 
 def load_config(name_or_path: str | Path | None = None, overrides: Iterable[str] = ()) -> Config:

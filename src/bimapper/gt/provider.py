@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from bimapper.config import Config, to_data
+from bimapper.config import Config
 from bimapper.data.classes import get_class_set
 from bimapper.errors import ConfigError
 from bimapper.gt.camplane import camplane_gt, reference_camplane_gt
@@ -157,15 +157,6 @@ class GTProvider:
         out["camplane_gt"] = torch.from_numpy(np.ascontiguousarray(t["camplane"], dtype=np.float32))
         out["camplane_valid"] = torch.from_numpy(np.ascontiguousarray(t["camplane_valid"]))
         return out
-
-    def describe(self) -> dict[str, Any]:
-        """What the targets depend on (stored with caches and metrics)."""
-        return {
-            "version": GT_VERSION,
-            "grid": self.grid.to_dict(),
-            "plane": self.plane.to_dict(),
-            "gt": to_data(self.cfg.gt),
-        }
 
 
 class WithGT(torch.utils.data.Dataset):

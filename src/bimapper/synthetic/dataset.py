@@ -21,6 +21,7 @@ import functools
 import json
 import os
 import re
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -71,11 +72,11 @@ def _scene(
 ) -> Scene:
     cfg = SceneConfig(frames=frames)
     if not jitter:
-        cfg = SceneConfig(
-            frames=frames, jitter_height_m=0, jitter_pitch_deg=0, jitter_roll_deg=0, jitter_yaw_deg=0, jitter_focal=0
+        cfg = replace(
+            cfg, jitter_height_m=0.0, jitter_pitch_deg=0.0, jitter_roll_deg=0.0, jitter_yaw_deg=0.0, jitter_focal=0.0
         )
     if not body:
-        cfg = SceneConfig(**{**cfg.__dict__, "body_pitch_deg": 0.0, "body_roll_deg": 0.0})
+        cfg = replace(cfg, body_pitch_deg=0.0, body_roll_deg=0.0)
     index = scene % towns
     return make_scene(_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg)
 

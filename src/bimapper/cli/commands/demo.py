@@ -31,9 +31,9 @@ def run(args: argparse.Namespace) -> int:
     import torch
 
     from bimapper.cli.commands.common import config_from_args
-    from bimapper.cli.commands.prepare_gt import prepare_samples
+    from bimapper.cli.commands.prepare_gt import prepare_split
     from bimapper.cli.commands.synth import render_split
-    from bimapper.config import apply_overrides, config_from_dict, to_data
+    from bimapper.config import with_overrides
     from bimapper.data.batch import collate
     from bimapper.data.classes import get_class_set
     from bimapper.engine import make_dataset, train
@@ -42,9 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     base = config_from_args(args)
-    cfg = config_from_dict(
-        apply_overrides(to_data(base), [f"data.synthetic.cache={out / 'data'}", f"gt.cache={out / 'gt'}"])
-    )
+    cfg = with_overrides(base, [f"data.synthetic.cache={out / 'data'}", f"gt.cache={out / 'gt'}"])
     times: dict[str, float] = {}
     start = time.perf_counter()
     for split in ("train", "val"):
@@ -53,9 +51,7 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.perf_counter()
     for split in ("train", "val"):
-        n = cfg.data.synthetic.scenes[split] * cfg.data.synthetic.frames
-        for chunk in range(0, n, 8):
-            prepare_samples((cfg, split, range(chunk, min(chunk + 8, n))))
+        prepare_split(cfg, split)
     times["ground truth"] = time.perf_counter() - start
 
     start = time.perf_counter()

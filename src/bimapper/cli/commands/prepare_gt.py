@@ -44,6 +44,27 @@ def prepare_samples(job: tuple[Config, str, range]) -> tuple[int, int]:
     return done, skipped
 
 
+def prepare_split(cfg: Config, split: str, workers: int = 1) -> tuple[int, int]:
+    """Compute and cache the targets of every sample of ``split`` (progress bar, optional worker
+    processes); returns (computed, skipped)."""
+    n = len(_dataset(cfg, split))
+    chunks = [range(i, min(i + 8, n)) for i in range(0, n, 8)]
+    done = skipped = 0
+    with tqdm(total=n, desc=f"gt {split}", unit="sample") as bar:
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                results = pool.map(prepare_samples, [(cfg, split, c) for c in chunks])
+                for d, s in results:
+                    done, skipped = done + d, skipped + s
+                    bar.update(d + s)
+        else:
+            for c in chunks:
+                d, s = prepare_samples((cfg, split, c))
+                done, skipped = done + d, skipped + s
+                bar.update(d + s)
+    return done, skipped
+
+
 @command("prepare-gt", "Compute and cache the map ground truth (BEV + camera planes) of a split", _arguments)
 def run(args: argparse.Namespace) -> int:
     if args.out:
@@ -51,20 +72,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = config_from_args(args)
     if cfg.gt.cache is None:
         raise ConfigError("gt.cache: set a cache folder (--out DIR or --set gt.cache=DIR)")
-    ds = _dataset(cfg, args.split)
     save_config(cfg, cfg.gt.cache)
-    chunks = [range(i, min(i + 8, len(ds))) for i in range(0, len(ds), 8)]
-    done = skipped = 0
-    with tqdm(total=len(ds), desc=f"gt {args.split}", unit="sample") as bar:
-        if args.workers > 1:
-            with ProcessPoolExecutor(args.workers) as pool:
-                for d, s in pool.map(prepare_samples, [(cfg, args.split, c) for c in chunks]):
-                    done, skipped = done + d, skipped + s
-                    bar.update(d + s)
-        else:
-            for c in chunks:
-                d, s = prepare_samples((cfg, args.split, c))
-                done, skipped = done + d, skipped + s
-                bar.update(d + s)
+    done, skipped = prepare_split(cfg, args.split, args.workers)
     print(f"{args.split}: ground truth of {done} samples computed, {skipped} already cached, in {cfg.gt.cache}")
     return 0

@@ -38,13 +38,13 @@ def _eval_arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("eval", "Evaluate a checkpoint with the paper's protocol (IoU, Chamfer)", _eval_arguments)
 def run_eval(args: argparse.Namespace) -> int:
-    from bimapper.config import apply_overrides, config_from_dict, to_data
+    from bimapper.config import with_overrides
     from bimapper.engine.evaluate import evaluate
     from bimapper.engine.module import BiMapperTask
 
     if args.checkpoint:
         task = BiMapperTask.from_checkpoint(args.checkpoint)
-        cfg = config_from_dict(apply_overrides(to_data(task.cfg), args.overrides))
+        cfg = with_overrides(task.cfg, args.overrides)
         model = task.model
     else:
         cfg, model = config_from_args(args), None

@@ -67,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
 def _prediction(args: argparse.Namespace) -> int:
     import torch
 
-    from bimapper.config import apply_overrides, config_from_dict, to_data
+    from bimapper.config import with_overrides
     from bimapper.data.batch import collate
     from bimapper.data.classes import get_class_set
     from bimapper.engine import make_dataset
@@ -78,7 +78,7 @@ def _prediction(args: argparse.Namespace) -> int:
     if not args.checkpoint:
         raise ConfigError("--checkpoint: required for 'viz prediction'")
     task = BiMapperTask.from_checkpoint(args.checkpoint)
-    cfg = config_from_dict(apply_overrides(to_data(task.cfg), args.overrides))
+    cfg = with_overrides(task.cfg, args.overrides)
     batch = collate([make_dataset(cfg, args.split)[args.index]])
     task.model.eval()
     with torch.no_grad():
