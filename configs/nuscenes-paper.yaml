@@ -1,12 +1,22 @@
-# The paper configuration on nuScenes (SPEC sections 4, 5, 7). The data and training sections are
-# completed by the nuScenes and engine work; the model is the schema's defaults.
+# The paper configuration on nuScenes (SPEC sections 4, 5, 7): paper model, 200 x 400 grid at
+# 0.15 m, 5 px lines, Adam 1e-3 / StepLR 10 x 0.1 / 30 epochs (the schema's defaults).
+# Set data.root to your nuScenes dataroot (docs/nuscenes.md), e.g.
+#   bimapper prepare-gt --config nuscenes-paper --set data.root=/data/nuscenes --split train --workers 8
+#   bimapper train --config nuscenes-paper --set data.root=/data/nuscenes --out runs/nuscenes-paper
 base: preset:paper
 name: nuscenes-paper
 data:
   dataset: nuscenes
-  rig: nuscenes-n015
+  root: null  # your dataroot: samples/, maps/expansion/*.json (v1.3), v1.0-trainval/
+  rig: nuscenes-n015  # camera order and names; calibration comes per sample from the devkit
   classes: nuscenes-map
   image_size_hw: [128, 352]
+  nuscenes:
+    version: v1.0-trainval
+    splits: {train: train, val: val, test: val}
 model:
   lv:
     ipm_sample_shape: [400, 800]  # the paper: IPM sampled at 400 x 800, area-downsampled to 128 x 352
+train:
+  batch_size: 4
+  num_workers: 8

@@ -23,3 +23,7 @@ class BatchError(BimapperError, ValueError):
 
 class MapSourceError(BimapperError, ValueError):
     """A map source was built or queried with invalid input (the message names the layer)."""
+
+
+class DatasetError(BimapperError, ValueError):
+    """A dataset on disk is missing, incomplete or malformed (the message names the path and the fix)."""

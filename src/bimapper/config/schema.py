@@ -29,6 +29,7 @@ __all__ = [
     "LVConfig",
     "LossConfig",
     "ModelConfig",
+    "NuScenesConfig",
     "SyntheticConfig",
     "TrainConfig",
 ]
@@ -102,6 +103,24 @@ class SyntheticConfig:
 
 
 @dataclass
+class NuScenesConfig:
+    """nuScenes through the devkit (docs/nuscenes.md): version folder and the devkit split of each split."""
+
+    version: str = "v1.0-trainval"
+    splits: dict[str, str] = field(default_factory=lambda: {"train": "train", "val": "val", "test": "val"})
+    ipm_size_hw: tuple[int, int] | None = None  # also load higher-resolution IPM source images (e.g. 450 x 800)
+    check_files: bool = True  # at start-up, check that every camera image of the split exists
+
+    def validate(self, key: str) -> None:
+        known = ("train", "val", "test", "mini_train", "mini_val", "train_detect", "train_track")
+        bad = {k: v for k, v in self.splits.items() if k not in ("train", "val", "test") or v not in known}
+        if bad:
+            raise ConfigError(
+                f"{key}.splits: keys are train / val / test, values devkit splits ({', '.join(known)}); got {bad}"
+            )
+
+
+@dataclass
 class DataConfig:
     """Which dataset, rig and label set; the model input image size."""
 
@@ -111,6 +130,7 @@ class DataConfig:
     classes: str = "nuscenes-map"  # a class set of bimapper.data.classes
     image_size_hw: tuple[int, int] = (128, 352)  # model input (H, W); K is rescaled to it
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
+    nuscenes: NuScenesConfig = field(default_factory=NuScenesConfig)
 
     def validate(self, key: str) -> None:
         if self.classes not in CLASS_SETS:

@@ -11,16 +11,26 @@ from bimapper.data.batch import collate
 from bimapper.errors import ConfigError
 from bimapper.gt.provider import GTProvider, WithGT
 
-__all__ = ["BiMapperData", "make_dataset"]
+__all__ = ["BiMapperData", "base_dataset", "make_dataset"]
+
+
+def base_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
+    """The configured dataset's ``split`` without targets (items in the batch schema; each dataset
+    also offers ``sample_geometry(i)``: the item without images)."""
+    if cfg.data.dataset == "synthetic":
+        from bimapper.synthetic.dataset import SyntheticDataset
+
+        return SyntheticDataset(cfg, split)
+    if cfg.data.dataset == "nuscenes":
+        from bimapper.nuscenes.dataset import NuScenesDataset
+
+        return NuScenesDataset(cfg, split)
+    raise ConfigError(f"data.dataset: '{cfg.data.dataset}' is not available yet (synthetic, nuscenes are)")
 
 
 def make_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
     """The configured dataset's ``split`` with targets attached."""
-    if cfg.data.dataset == "synthetic":
-        from bimapper.synthetic.dataset import SyntheticDataset
-
-        return WithGT(SyntheticDataset(cfg, split), GTProvider(cfg))
-    raise ConfigError(f"data.dataset: '{cfg.data.dataset}' is not available yet (synthetic is)")
+    return WithGT(base_dataset(cfg, split), GTProvider(cfg))
 
 
 class BiMapperData(L.LightningDataModule):

@@ -12,6 +12,7 @@ float16 coverage + validity) under ``gt.cache``, keyed by a hash of everything t
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -41,7 +42,13 @@ def default_map_lookup(cfg: Config) -> Callable[[str], MapSource]:
         from bimapper.synthetic.dataset import synthetic_map
 
         return synthetic_map
-    raise ConfigError(f"data.dataset: no map lookup for '{cfg.data.dataset}' map ground truth yet")
+    if cfg.data.dataset == "nuscenes":
+        from bimapper.nuscenes.checks import check_dataroot
+        from bimapper.nuscenes.maps import nuscenes_map
+
+        root = str(check_dataroot(cfg.data.root, cfg.data.nuscenes.version))
+        return functools.partial(nuscenes_map, root)
+    raise ConfigError(f"data.dataset: '{cfg.data.dataset}' has no vector map; its ground truth comes with the labels")
 
 
 def _array(value: Any) -> np.ndarray:

@@ -9,10 +9,10 @@ from tqdm import tqdm
 
 from bimapper.cli.app import command
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
-from bimapper.config import Config, save_config
+from bimapper.config import Config, config_to_yaml, save_config
+from bimapper.engine.data import base_dataset
 from bimapper.errors import ConfigError
 from bimapper.gt.provider import GTProvider
-from bimapper.synthetic.dataset import SyntheticDataset
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,10 +22,15 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=1, help="worker processes")
 
 
+_DATASETS: dict[str, object] = {}
+
+
 def _dataset(cfg: Config, split: str):
-    if cfg.data.dataset != "synthetic":
-        raise ConfigError(f"data.dataset: prepare-gt supports 'synthetic' so far, not '{cfg.data.dataset}'")
-    return SyntheticDataset(cfg, split)
+    """The split's dataset, built once per process (a devkit dataset takes seconds to index)."""
+    key = f"{split}\n{config_to_yaml(cfg)}"
+    if key not in _DATASETS:
+        _DATASETS[key] = base_dataset(cfg, split)
+    return _DATASETS[key]
 
 
 def prepare_samples(job: tuple[Config, str, range]) -> tuple[int, int]:

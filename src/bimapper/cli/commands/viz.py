@@ -1,4 +1,4 @@
-"""``bimapper viz``: pictures of samples (currently: a synthetic-world sample)."""
+"""``bimapper viz``: pictures of samples, their ground truth, predictions and the rig's camera planes."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import argparse
 
 from bimapper.cli.app import command
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
+from bimapper.errors import ConfigError
 from bimapper.synthetic.dataset import SyntheticDataset, _town
 from bimapper.viz.synthetic import plot_synthetic_sample
 
@@ -40,13 +41,13 @@ def run(args: argparse.Namespace) -> int:
         path = plot_camplane_footprints(rig, cfg.grid.build(), cfg.camplane.ipm_grid().with_shape((64, 176)), args.out)
         print(f"wrote {path}")
         return 0
-    ds = SyntheticDataset(cfg, args.split)
-    sample = ds[args.index]
     if args.what == "gt":
         from bimapper.data.classes import get_class_set
+        from bimapper.engine.data import base_dataset
         from bimapper.gt.provider import GTProvider
         from bimapper.viz.gt import plot_gt
 
+        sample = base_dataset(cfg, args.split)[args.index]
         provider = GTProvider(cfg)
         path = plot_gt(
             provider.attach(sample),
@@ -58,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
         )
         print(f"wrote {path}")
         return 0
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(f"data.dataset: 'viz synthetic' draws the synthetic world, not '{cfg.data.dataset}'")
+    ds = SyntheticDataset(cfg, args.split)
+    sample = ds[args.index]
     scene, _ = ds.index(args.index)
     town = _town(cfg.seed, args.split, scene % cfg.data.synthetic.towns[args.split])
     print(f"wrote {plot_synthetic_sample(sample, town, args.out)}")

@@ -1,0 +1,47 @@
+"""``bimapper export-nuscenes``: write synthetic-world splits as a nuScenes-format (v1.0-mini) dataset."""
+
+from __future__ import annotations
+
+import argparse
+
+from bimapper.cli.app import command
+from bimapper.cli.commands.common import add_config_arguments, config_from_args
+from bimapper.config import with_overrides
+from bimapper.nuscenes.export import EXPORT_SCENES, export_nuscenes
+
+
+def _arguments(parser: argparse.ArgumentParser) -> None:
+    add_config_arguments(parser)
+    parser.add_argument("--out", required=True, help="output dataroot")
+    parser.add_argument(
+        "--train-scenes", type=int, help="train scenes (default: data.synthetic.scenes.train, at most 8)"
+    )
+    parser.add_argument("--val-scenes", type=int, help="val scenes (default: data.synthetic.scenes.val, at most 2)")
+    parser.add_argument("--train-towns", type=int, help="train towns (default: data.synthetic.towns.train, at most 3)")
+    parser.add_argument("--frames", type=int, help="keyframes per scene (default: data.synthetic.frames)")
+    parser.add_argument("--quality", type=int, default=95, help="JPEG quality (default 95)")
+
+
+@command("export-nuscenes", "Write synthetic-world train/val scenes as a nuScenes v1.0-mini dataset", _arguments)
+def run(args: argparse.Namespace) -> int:
+    cfg = config_from_args(args)
+    sc = cfg.data.synthetic
+    train = args.train_scenes if args.train_scenes is not None else min(sc.scenes["train"], len(EXPORT_SCENES["train"]))
+    val = args.val_scenes if args.val_scenes is not None else min(sc.scenes["val"], len(EXPORT_SCENES["val"]))
+    towns = args.train_towns if args.train_towns is not None else min(sc.towns["train"], 3)
+    overrides = [
+        f"data.synthetic.scenes.train={train}",
+        f"data.synthetic.scenes.val={val}",
+        f"data.synthetic.towns.train={towns}",
+        f"data.synthetic.towns.val={min(sc.towns['val'], 1)}",
+    ]
+    if args.frames is not None:
+        overrides.append(f"data.synthetic.frames={args.frames}")
+    info = export_nuscenes(with_overrides(cfg, overrides), args.out, quality=args.quality)
+    towns_text = ", ".join(f"{k} = {v}" for k, v in info["towns"].items())
+    print(f"wrote {len(info['scenes'])} scenes ({info['version']}) to {args.out}; maps: {towns_text}")
+    print(
+        f"load it with --set data.dataset=nuscenes --set data.root={args.out} --set data.nuscenes.version=v1.0-mini "
+        "--set 'data.nuscenes.splits={train: mini_train, val: mini_val}'"
+    )
+    return 0

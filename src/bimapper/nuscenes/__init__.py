@@ -1,0 +1,7 @@
+"""nuScenes through the official devkit: start-up checks, the map source, the dataset, and the
+nuScenes-format export of the synthetic world (docs/nuscenes.md)."""
+
+from bimapper.nuscenes.checks import MAP_NAMES, check_dataroot, check_map_expansion
+from bimapper.nuscenes.maps import NuScenesMapSource, nuscenes_map
+
+__all__ = ["MAP_NAMES", "NuScenesMapSource", "check_dataroot", "check_map_expansion", "nuscenes_map"]

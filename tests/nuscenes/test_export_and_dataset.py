@@ -1,0 +1,122 @@
+"""The nuScenes path end to end through the real devkit, on a synthetic world exported in the
+nuScenes format: devkit loading, images, calibration and ground truth equal to the synthetic
+dataset's, the map source contract, training and evaluation with the nuScenes configs."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from bimapper.cli import main
+from bimapper.config import load_config
+from bimapper.engine.data import make_dataset
+from bimapper.maps.contract import MapSourceContract
+from bimapper.nuscenes import NuScenesMapSource
+from bimapper.nuscenes.dataset import NuScenesDataset
+from bimapper.synthetic.dataset import SyntheticDataset
+
+from .conftest import SYNTH
+
+
+def test_devkit_loads_the_export(export_root):
+    from nuscenes.map_expansion.map_api import NuScenesMap
+    from nuscenes.nuscenes import NuScenes
+    from nuscenes.utils.splits import create_splits_scenes
+
+    nusc = NuScenes(version="v1.0-mini", dataroot=str(export_root), verbose=False)
+    splits = create_splits_scenes()
+    names = [s["name"] for s in nusc.scene]
+    assert names == ["scene-0061", "scene-0103"]
+    assert names[0] in splits["mini_train"] and names[1] in splits["mini_val"]
+    assert len(nusc.sample) == 4 and len(nusc.sample_data) == 4 * 7
+    sample = nusc.get("sample", nusc.scene[0]["first_sample_token"])
+    assert sorted(sample["data"]) == sorted(
+        ["CAM_FRONT_LEFT", "CAM_FRONT", "CAM_FRONT_RIGHT", "CAM_BACK_LEFT", "CAM_BACK", "CAM_BACK_RIGHT", "LIDAR_TOP"]
+    )
+    cam = nusc.get("sample_data", sample["data"]["CAM_FRONT"])
+    assert (cam["width"], cam["height"]) == (1600, 900) and cam["filename"].startswith("samples/CAM_FRONT/")
+    assert (export_root / cam["filename"]).is_file() and cam["next"] != ""
+    info = json.loads((export_root / "bimapper_export.json").read_text())
+    for location in info["towns"]:
+        m = NuScenesMap(dataroot=str(export_root), map_name=location)
+        assert m.version == "1.3" and len(m.lane) > 0 and len(m.road_divider) > 0
+        assert nusc.get("log", nusc.scene[0]["log_token"])["location"] in info["towns"]
+
+
+@pytest.mark.parametrize("split", ["train", "val"])
+def test_images_and_calibration_equal_the_synthetic_dataset(export_root, nusc_overrides, split):
+    full = ["data.image_size_hw=[900,1600]"]  # the export's native size: the images differ by JPEG error only
+    nu = NuScenesDataset(load_config("synthetic-demo", nusc_overrides + full), split)
+    syn = SyntheticDataset(load_config("synthetic-demo", SYNTH + full), split)
+    assert len(nu) == len(syn) == 2
+    offset = torch.tensor(json.loads((export_root / "bimapper_export.json").read_text())["offset"], dtype=torch.float64)
+    a, b = nu[1], syn[1]
+    assert a["images"].shape == b["images"].shape == (6, 3, 900, 1600) and a["images"].dtype == torch.uint8
+    assert (a["images"].float() - b["images"].float()).abs().mean() < 3.0
+    torch.testing.assert_close(a["intrinsics"], b["intrinsics"], atol=1e-6, rtol=0)
+    torch.testing.assert_close(a["ego_T_cam"], b["ego_T_cam"], atol=1e-6, rtol=0)
+    pose = a["ego_pose"].clone()
+    pose[:3, 3] -= offset
+    torch.testing.assert_close(pose, b["ego_pose"], atol=1e-6, rtol=0)
+    assert a["meta"]["camera_names"] == b["meta"]["camera_names"]
+
+
+def test_model_size_images_have_rescaled_k(nusc_overrides):
+    nu = NuScenesDataset(load_config("synthetic-demo", nusc_overrides + ["data.image_size_hw=[128,352]"]), "train")
+    syn = SyntheticDataset(load_config("synthetic-demo", SYNTH + ["data.image_size_hw=[128,352]"]), "train")
+    a, b = nu[0], syn[0]
+    assert a["images"].shape == (6, 3, 128, 352)
+    # K follows the resize: c' = s (c + 0.5) - 0.5, the same as the synthetic rig resized to 128 x 352
+    torch.testing.assert_close(a["intrinsics"], b["intrinsics"], atol=1e-5, rtol=0)
+
+
+@pytest.mark.parametrize("split", ["train", "val"])
+def test_ground_truth_equals_the_synthetic_dataset(nusc_overrides, split):
+    nu = make_dataset(load_config("synthetic-demo", nusc_overrides), split)
+    syn = make_dataset(load_config("synthetic-demo", SYNTH), split)
+    for i in range(len(nu)):
+        ga, gb = nu[i]["bev_gt"].bool().numpy(), syn[i]["bev_gt"].bool().numpy()
+        for c in range(1, ga.shape[0]):
+            union = (ga[c] | gb[c]).sum()
+            iou = (ga[c] & gb[c]).sum() / union if union else 1.0
+            assert iou >= 0.99, (split, i, c, iou)
+        assert np.abs(nu[i]["camplane_gt"].numpy() - syn[i]["camplane_gt"].numpy()).max() < 0.01
+    assert gb[1:].sum() > 0  # the frames do show map content
+
+
+class TestNuScenesMapSource(MapSourceContract):
+    @pytest.fixture(scope="class")
+    @classmethod
+    def map_source(cls, export_root):
+        return NuScenesMapSource(export_root, "singapore-onenorth")
+
+
+def test_paper_config_reads_the_export(export_root):
+    cfg = load_config(
+        "nuscenes-paper",
+        [
+            f"data.root={export_root}",
+            "data.nuscenes.version=v1.0-mini",
+            "data.nuscenes.splits={train: mini_train, val: mini_val, test: mini_val}",
+        ],
+    )
+    sample = make_dataset(cfg, "val")[0]
+    assert sample["images"].shape == (6, 3, 128, 352) and sample["bev_gt"].shape == (4, 200, 400)
+    assert sample["camplane_gt"].shape == (6, 4, 32, 88) and sample["meta"]["dataset"] == "nuscenes"
+
+
+def test_prepare_gt_train_and_eval_with_the_nuscenes_config(export_root, tmp_path, capsys):
+    sets = ["--set", f"data.root={export_root}", "--set", f"gt.cache={tmp_path / 'gt'}"]
+    sets += ["--set", "train.samples_per_epoch=2", "--set", "train.epochs=1", "--set", "train.num_workers=0"]
+    for split in ("train", "val"):
+        assert main(["prepare-gt", "--config", "nuscenes-mini", *sets, "--split", split]) == 0
+    assert len(list((tmp_path / "gt").rglob("*.npz"))) == 4
+    run = tmp_path / "run"
+    assert main(["train", "--config", "nuscenes-mini", *sets, "--out", str(run)]) == 0
+    assert (run / "checkpoints" / "last.ckpt").is_file()
+    out = tmp_path / "eval"
+    assert main(["eval", "--checkpoint", str(run / "checkpoints" / "last.ckpt"), "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["dataset"] == "nuscenes" and m["samples"] == 2 and len(m["iou"]) == 4
+    assert all(0.0 <= v <= 1.0 for v in m["iou"])
