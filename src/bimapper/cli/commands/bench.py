@@ -14,7 +14,7 @@ from bimapper.cli.commands.common import add_config_arguments, config_from_args
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["model", "synthetic", "gt"], help="what to benchmark")
+    parser.add_argument("what", choices=["model", "synthetic", "gt", "loader"], help="what to benchmark")
     add_config_arguments(parser)
     parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
     parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
@@ -22,10 +22,16 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--repeats", type=int, default=10, help="timed runs; the median is reported")
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--no-train", action="store_true", help="time the forward only")
+    parser.add_argument("--workers", type=int, default=2, help="'loader': DataLoader worker processes (default 2)")
+    parser.add_argument("--split", default="train", help="'loader': the split to read (default train)")
     parser.add_argument("--json", help="also write the figures to this JSON file")
 
 
-@command("bench", "Benchmark a config's model (parameters, MACs, latency) or synthetic rendering", _arguments)
+@command(
+    "bench",
+    "Benchmark a config's model (parameters, MACs, latency), synthetic rendering, ground truth or data loading",
+    _arguments,
+)
 def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
     cfg = config_from_args(args)
@@ -33,6 +39,8 @@ def run(args: argparse.Namespace) -> int:
         return _synthetic(cfg, args)
     if args.what == "gt":
         return _gt(cfg, args)
+    if args.what == "loader":
+        return _loader(cfg, args)
     report = model_report(cfg)
     print(
         f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
@@ -93,6 +101,23 @@ def _gt(cfg, args: argparse.Namespace) -> int:
         f"targets in {f['identical']} of {f['samples']} samples; "
         f"BEV raster alone: indexed {f['bev_indexed_ms']:.1f} ms, "
         f"scanning {f['bev_scan_ms']:.1f} ms, {f['bev_speedup']:.1f}x"
+    )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"config": cfg.name, **f}, fh, indent=2)
+    return 0
+
+
+def _loader(cfg, args: argparse.Namespace) -> int:
+    from bimapper.bench.loader import time_loader
+
+    f = time_loader(cfg, args.split, workers=args.workers, batch_size=max(args.batch_size, 1))
+    h, w = f["image_size_hw"]
+    print(
+        f"{f['dataset']} {args.split} ({f['samples']} samples, {f['cameras']} x 3 x {h} x {w}): ground-truth cache "
+        f"preparation {f['gt_prepare_s'] * 1e3:.1f} ms per sample (median, one process); loading with cached ground "
+        f"truth, {f['workers']} workers, batch {f['batch_size']}: {f['samples_per_s']:.1f} samples/s "
+        f"({f['timed_samples']} samples timed)"
     )
     if args.json:
         with open(args.json, "w") as fh:
