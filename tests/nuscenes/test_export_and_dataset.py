@@ -120,3 +120,13 @@ def test_prepare_gt_train_and_eval_with_the_nuscenes_config(export_root, tmp_pat
     m = json.loads((out / "metrics.json").read_text())
     assert m["dataset"] == "nuscenes" and m["samples"] == 2 and len(m["iou"]) == 4
     assert all(0.0 <= v <= 1.0 for v in m["iou"])
+
+
+def test_bench_loader_reports_its_figures(nusc_overrides, tmp_path, capsys):
+    sets = sum([["--set", o] for o in nusc_overrides], [])
+    out = tmp_path / "loader.json"
+    assert main(["bench", "loader", "--config", "synthetic-demo", *sets, "--workers", "0", "--json", str(out)]) == 0
+    f = json.loads(out.read_text())
+    assert f["dataset"] == "nuscenes" and f["samples"] == 2 and f["cameras"] == 6 and f["workers"] == 0
+    assert f["samples_per_s"] > 0 and f["gt_prepare_s"] > 0 and f["timed_samples"] == 9
+    assert "samples/s" in capsys.readouterr().out
