@@ -96,11 +96,13 @@ def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     base = data.pop("base", None)
     if base is None:
         return data
-    if not isinstance(base, str):
-        raise ConfigError(f"{path}: 'base' must be a file name or preset:NAME, got {base!r}")
-    if base.startswith(_PRESET):
-        return _merge(_preset(base), data)
-    return _merge(_read_yaml(path.parent / base, (*chain, path)), data)
+    bases = base if isinstance(base, list) else [base]
+    merged: dict[str, Any] = {}
+    for b in bases:  # later bases override earlier ones, the file overrides them all
+        if not isinstance(b, str):
+            raise ConfigError(f"{path}: 'base' must be a file name, preset:NAME or a list of them, got {base!r}")
+        merged = _merge(merged, _preset(b) if b.startswith(_PRESET) else _read_yaml(path.parent / b, (*chain, path)))
+    return _merge(merged, data)
 
 
 def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:

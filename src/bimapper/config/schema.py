@@ -16,6 +16,7 @@ from bimapper.geometry import BEVGrid, CameraPlaneGrid
 
 __all__ = [
     "AMLConfig",
+    "Cam2BEVConfig",
     "ASLConfig",
     "CamPlaneConfig",
     "Config",
@@ -121,6 +122,14 @@ class NuScenesConfig:
 
 
 @dataclass
+class Cam2BEVConfig:
+    """Cam2BEV 1_FRLR (docs/cam2bev.md): the label folder; occluded cells are ignored through the valid
+    mask with ``data.classes: cam2bev``, or a 4th class with ``cam2bev-occluded``."""
+
+    labels: Literal["bev+occlusion", "bev"] = "bev+occlusion"
+
+
+@dataclass
 class DataConfig:
     """Which dataset, rig and label set; the model input image size."""
 
@@ -131,6 +140,7 @@ class DataConfig:
     image_size_hw: tuple[int, int] = (128, 352)  # model input (H, W); K is rescaled to it
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     nuscenes: NuScenesConfig = field(default_factory=NuScenesConfig)
+    cam2bev: Cam2BEVConfig = field(default_factory=Cam2BEVConfig)
 
     def validate(self, key: str) -> None:
         if self.classes not in CLASS_SETS:

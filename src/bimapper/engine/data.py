@@ -25,12 +25,18 @@ def base_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
         from bimapper.nuscenes.dataset import NuScenesDataset
 
         return NuScenesDataset(cfg, split)
-    raise ConfigError(f"data.dataset: '{cfg.data.dataset}' is not available yet (synthetic, nuscenes are)")
+    if cfg.data.dataset == "cam2bev":
+        from bimapper.cam2bev.dataset import Cam2BEVDataset
+
+        return Cam2BEVDataset(cfg, split)
+    raise ConfigError(f"data.dataset: unknown dataset '{cfg.data.dataset}' (synthetic, nuscenes, cam2bev)")
 
 
 def make_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
-    """The configured dataset's ``split`` with targets attached."""
-    return WithGT(base_dataset(cfg, split), GTProvider(cfg))
+    """The configured dataset's ``split`` with targets attached (map ground truth, unless the dataset
+    brings its own labels)."""
+    ds = base_dataset(cfg, split)
+    return ds if getattr(ds, "provides_targets", False) else WithGT(ds, GTProvider(cfg))
 
 
 class BiMapperData(L.LightningDataModule):

@@ -75,8 +75,30 @@ def evaluate(
 
 
 def metrics_markdown(m: dict[str, Any]) -> str:
-    """The metrics as a table shaped like the paper's Table I (IoU, CD_p, CD_L, CD per class)."""
+    """The metrics as a table shaped like the paper's Table I (IoU, CD_p, CD_L, CD per class), or the
+    Cam2BEV table (per-class IoU from one confusion matrix) for class sets without background."""
     names = m["classes"]
+    grid = f"grid x {m['grid']['xbound']}, y {m['grid']['ybound']}; checkpoint: {m['checkpoint'] or '-'}" + (
+        "; ground truth as prediction (protocol self-check)" if m.get("gt_as_pred") else ""
+    )
+    if "background" not in names:
+        scored = [n for n in names if n != "occluded"]
+        head = "| | " + " | ".join(f"{n} IoU" for n in scored) + " | mean IoU |"
+        row = "| Bi-Mapper (this run) | " + " | ".join(f"{100 * m['iou'][names.index(n)]:.1f}" for n in scored)
+        return "\n".join(
+            [
+                f"# Evaluation: {m['dataset']} {m['split']}",
+                "",
+                f"samples: {m['samples']}; {grid}",
+                "",
+                "IoU in % from one confusion matrix over the split (Cam2BEV protocol); occluded cells ignored.",
+                "",
+                head,
+                "|---" * (len(scored) + 2) + "|",
+                row + f" | {100 * m['miou']:.1f} |",
+                "",
+            ]
+        )
     fg = [i for i, n in enumerate(names) if n != "background"]
     head = "| | " + " | ".join(f"{names[i]} IoU | CD_p | CD_L | CD" for i in fg) + " | all IoU |"
     sep = "|---" * (1 + 4 * len(fg) + 1) + "|"
@@ -92,9 +114,7 @@ def metrics_markdown(m: dict[str, Any]) -> str:
     lines = [
         f"# Evaluation: {m['dataset']} {m['split']}",
         "",
-        f"samples: {m['samples']}; line width {m['line_width_px']} px = {m['line_width_m']:.2f} m; "
-        f"grid x {m['grid']['xbound']}, y {m['grid']['ybound']}; checkpoint: {m['checkpoint'] or '-'}"
-        + ("; ground truth as prediction (protocol self-check)" if m.get("gt_as_pred") else ""),
+        f"samples: {m['samples']}; line width {m['line_width_px']} px = {m['line_width_m']:.2f} m; {grid}",
         "",
         "IoU in %, Chamfer distances in metres (HDMapNet protocol).",
         "",

@@ -30,7 +30,8 @@ class BEVMetrics:
         fg = [i for i in range(classes.num_classes) if i != classes.background]
         x_centres = grid.cell_centres()[0, :, 0]
         if classes.background is None:
-            self.parts = {"confusion": ConfusionAccumulator(classes.num_classes, list(range(classes.num_classes)))}
+            scored = [i for i, n in enumerate(classes.names) if n != "occluded"]  # Cam2BEV: road / vehicle / static
+            self.parts = {"confusion": ConfusionAccumulator(classes.num_classes, scored)}
         else:
             self.parts = {"iou": IoUAccumulator(classes.num_classes, fg, x_centres)}
             if chamfer:

@@ -20,7 +20,7 @@ import torch
 from bimapper.errors import RigError
 from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
 
-__all__ = ["Camera", "Rig", "load_rig", "bundled_rigs", "rig_from_dict"]
+__all__ = ["Camera", "Rig", "load_rig", "bundled_rigs", "rig_from_dict", "rig_section"]
 
 _TOP_KEYS = {"name", "source", "frames", "image_size_hw", "cameras", "bev_ground_truth", "description"}
 _CAMERA_KEYS = {
@@ -105,8 +105,8 @@ def bundled_rigs() -> list[str]:
     return sorted(p.name[:-5] for p in resources.files(__name__).iterdir() if p.name.endswith(".json"))
 
 
-def load_rig(name_or_path: str | Path) -> Rig:
-    """Load and validate a rig: a bundled name (see :func:`bundled_rigs`) or a JSON file path."""
+def _read_rig(name_or_path: str | Path) -> tuple[str, str, Any]:
+    """(source description, default name, parsed JSON) of a bundled rig name or a rig JSON path."""
     text = str(name_or_path)
     if text in bundled_rigs():
         source = f"bundled rig '{text}'"
@@ -120,8 +120,21 @@ def load_rig(name_or_path: str | Path) -> Rig:
         data = json.loads(raw)
     except json.JSONDecodeError as exc:
         raise RigError(f"{source}: not valid JSON ({exc})") from exc
-    default_name = text if text in bundled_rigs() else Path(text).stem
+    return source, (text if text in bundled_rigs() else Path(text).stem), data
+
+
+def load_rig(name_or_path: str | Path) -> Rig:
+    """Load and validate a rig: a bundled name (see :func:`bundled_rigs`) or a JSON file path."""
+    source, default_name, data = _read_rig(name_or_path)
     return rig_from_dict(data, source=source, default_name=default_name)
+
+
+def rig_section(name_or_path: str | Path, key: str) -> tuple[str, Any]:
+    """(source, value) of an extra top-level section of a rig file (e.g. ``bev_ground_truth``)."""
+    source, _, data = _read_rig(name_or_path)
+    if not isinstance(data, dict) or key not in data:
+        raise RigError(f"{source}: no '{key}' section")
+    return source, data[key]
 
 
 def _matrix(value: Any, shape: tuple[int, ...], where: str) -> np.ndarray:

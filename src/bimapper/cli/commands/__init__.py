@@ -1,5 +1,29 @@
 """Subcommand modules; importing this package registers them all."""
 
-from bimapper.cli.commands import bench, config, demo, export_nuscenes, predict, prepare_gt, rigs, synth, train, viz
+from bimapper.cli.commands import (
+    bench,
+    config,
+    demo,
+    export_cam2bev,
+    export_nuscenes,
+    predict,
+    prepare_gt,
+    rigs,
+    synth,
+    train,
+    viz,
+)
 
-__all__ = ["bench", "config", "demo", "export_nuscenes", "predict", "prepare_gt", "rigs", "synth", "train", "viz"]
+__all__ = [
+    "bench",
+    "config",
+    "demo",
+    "export_cam2bev",
+    "export_nuscenes",
+    "predict",
+    "prepare_gt",
+    "rigs",
+    "synth",
+    "train",
+    "viz",
+]

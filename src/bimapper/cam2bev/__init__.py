@@ -1,0 +1,7 @@
+"""Cam2BEV 1_FRLR: palette decoding, label geometry, the dataset, and the synthetic Cam2BEV export
+(docs/cam2bev.md)."""
+
+from bimapper.cam2bev.labels import LabelGeometry, label_camplane, label_to_grid
+from bimapper.cam2bev.palette import OCCLUDED, PALETTE, decode_label
+
+__all__ = ["LabelGeometry", "OCCLUDED", "PALETTE", "decode_label", "label_camplane", "label_to_grid"]

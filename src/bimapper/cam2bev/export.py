@@ -1,0 +1,159 @@
+"""Write synthetic-world splits in the Cam2BEV 1_FRLR layout, so the Cam2BEV path runs end to end here.
+
+For every frame: the four cameras of the ``cam2bev-1_FRLR`` rig rendered as semantic images in the
+Cam2BEV palette (964 x 604), and the top-down BEV label (604 x 964 at 0.0732517 m/px, the rig's
+``bev_ground_truth`` geometry, ego forward = +column, ego left = -row) drawn from the town map and the
+objects: terrain, sidewalk, road (road_segment + lane area, markings included), then object
+footprints by increasing top height (cars, trucks, buildings, poles, trees). ``bev+occlusion/`` marks
+cells no camera sees in (150, 150, 150): outside every camera's horizontal field of view, or behind
+the first car / truck / building cell along the ray from the camera (a 2-D ray cast, as Cam2BEV's
+occlusion script does on its labels). The rig is fixed (no calibration jitter or body motion), as
+in Cam2BEV.
+
+    OUT/{train,val}/{front,rear,left,right,bev,bev+occlusion}/<scene:04d>_<frame:03d>.png
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import shapely
+from tqdm import tqdm
+
+from bimapper.cam2bev.labels import LabelGeometry
+from bimapper.cam2bev.palette import PALETTE
+from bimapper.config import Config, with_overrides
+from bimapper.errors import BimapperError, ConfigError
+from bimapper.rigs import Rig
+from bimapper.synthetic.dataset import _town, scene_of
+from bimapper.synthetic.render import Renderer
+
+__all__ = ["export_cam2bev", "bev_label", "occlusion_mask"]
+
+_COLOUR = {name: rgb for rgb, (name, _) in PALETTE.items()}
+_BOX_COLOUR = {
+    "vehicle": _COLOUR["car"],
+    "truck": _COLOUR["truck"],
+    "building": _COLOUR["building"],
+    "pole": _COLOUR["pole"],
+    "tree_trunk": _COLOUR["vegetation"],
+    "tree_crown": _COLOUR["vegetation"],
+}
+_BLOCKING = ("vehicle", "truck", "building")
+_OCCLUDED = (150, 150, 150)
+
+
+def _fill(image: np.ndarray, geoms, colour, to_pixel) -> None:
+    """Fill (multi)polygons given in ego metres into ``image`` (rings even-odd: holes honoured)."""
+    geoms = [g for g in geoms if g is not None and not g.is_empty]
+    if not geoms:
+        return
+    parts = shapely.get_parts(np.array(geoms, dtype=object))
+    rings = shapely.get_rings(parts[shapely.get_type_id(parts) == 3])
+    if rings.size == 0:
+        return
+    pix = np.round(to_pixel(shapely.get_coordinates(rings)) * 16).astype(np.int32)
+    contours = np.split(pix, np.cumsum(shapely.get_num_coordinates(rings))[:-1])
+    cv2.fillPoly(image, contours, colour, lineType=cv2.LINE_8, shift=4)
+
+
+def bev_label(town, global_T_ego: np.ndarray, t: float, geom: LabelGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """``(H, W, 3)`` palette label of the frame and ``(H, W)`` bool cells that block the view."""
+    yaw = math.atan2(global_T_ego[1, 0], global_T_ego[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    tx, ty = global_T_ego[0, 3], global_T_ego[1, 3]
+    r, (u0, v0) = geom.metres_per_pixel, geom.origin_uv
+
+    def to_pixel(xy: np.ndarray) -> np.ndarray:  # global (X, Y) -> label pixel coordinates (centres at integers)
+        dx, dy = xy[:, 0] - tx, xy[:, 1] - ty
+        x, y = c * dx + s * dy, -s * dx + c * dy
+        return np.stack([x / r + u0 - 0.5, v0 - y / r - 0.5], 1)
+
+    h, w = geom.image_size_hw
+    half = math.hypot(w * r, h * r) / 2 + 5
+    region = shapely.box(tx - half, ty - half, tx + half, ty + half)
+    image = np.empty((h, w, 3), np.uint8)
+    image[:] = _COLOUR["terrain"]
+    blocking = np.zeros((h, w), np.uint8)
+    if town.walkway_area is not None:
+        _fill(image, [town.walkway_area.intersection(region)], _COLOUR["sidewalk"], to_pixel)
+    if town.road_area is not None:
+        _fill(image, [town.road_area.intersection(region)], _COLOUR["road"], to_pixel)
+    boxes = [b for b in town.boxes_at(t) if b.footprint().intersects(region)]
+    for b in sorted(boxes, key=lambda b: b.z0 + b.height):
+        _fill(image, [b.footprint()], _BOX_COLOUR[b.kind], to_pixel)
+        _fill(blocking, [b.footprint()], 1 if b.kind in _BLOCKING else 0, to_pixel)
+    return image, blocking.astype(bool)
+
+
+def occlusion_mask(blocking: np.ndarray, rig: Rig, geom: LabelGeometry, bins: int = 2048) -> np.ndarray:
+    """``(H, W)`` bool: label cells that no camera of ``rig`` sees (2-D ray cast on the label)."""
+    h, w = geom.image_size_hw
+    r, (u0, v0) = geom.metres_per_pixel, geom.origin_uv
+    vv, uu = np.mgrid[0:h, 0:w]
+    px, py = uu + 0.5, vv + 0.5  # pixel centres, in pixel units (x along columns, y along rows)
+    visible = np.zeros((h, w), bool)
+    steps = np.arange(0.0, math.hypot(h, w), 0.5)
+    for cam in rig.cameras:
+        cu, cv_ = cam.ego_T_cam[0, 3] / r + u0, v0 - cam.ego_T_cam[1, 3] / r
+        axis = cam.ego_T_cam[:3, 2]
+        yaw = math.atan2(-axis[1], axis[0])  # in label pixel axes (rows point to ego right)
+        half_fov = math.atan((rig.image_size_hw[1] / 2) / cam.intrinsics[0, 0])
+        angles = yaw + np.linspace(-half_fov, half_fov, bins)
+        ru = cu + np.cos(angles)[:, None] * steps
+        rv = cv_ + np.sin(angles)[:, None] * steps
+        inside = (ru >= 0) & (ru < w) & (rv >= 0) & (rv < h)
+        hit = np.zeros(ru.shape, bool)
+        hit[inside] = blocking[rv[inside].astype(int), ru[inside].astype(int)]
+        first = np.where(hit.any(1), steps[hit.argmax(1)], np.inf)  # (bins,) range of the first blocking cell
+        dang = np.arctan2(py - cv_, px - cu) - yaw
+        dang = (dang + math.pi) % (2 * math.pi) - math.pi
+        dist = np.hypot(px - cu, py - cv_)
+        in_fov = np.abs(dang) <= half_fov
+        b = np.clip(np.round((dang + half_fov) / (2 * half_fov) * (bins - 1)).astype(int), 0, bins - 1)
+        visible |= in_fov & (dist <= first[b] + 1.0)
+    return ~visible
+
+
+def export_cam2bev(cfg: Config, out: str | Path, splits: tuple[str, ...] = ("train", "val")) -> int:
+    """Export ``splits`` of the synthetic world (scenes x frames of ``cfg``) to ``out``; returns the sample count."""
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(f"data.dataset: export-cam2bev exports the synthetic world, not '{cfg.data.dataset}'")
+    cfg = with_overrides(
+        cfg, ["data.rig=cam2bev-1_FRLR", "data.synthetic.calibration_jitter=false", "data.synthetic.body_motion=false"]
+    )
+    geom = LabelGeometry.from_rig(cfg.data.rig)
+    out = Path(out)
+    sc = cfg.data.synthetic
+    total = sum(sc.scenes[s] for s in splits) * sc.frames
+    count = 0
+    with tqdm(total=total, desc="export-cam2bev", unit="sample") as bar:
+        for split in splits:
+            for s in range(sc.scenes[split]):
+                scene = scene_of(cfg, split, s)
+                rig, town = scene.rig, _town(cfg.seed, split, scene.town_index)
+                renderer = Renderer(town)
+                folders = {c: out / split / c for c in (*rig.camera_names, "bev", "bev+occlusion")}
+                for f in folders.values():
+                    f.mkdir(parents=True, exist_ok=True)
+                for frame in range(sc.frames):
+                    name = f"{s:04d}_{frame:03d}.png"
+                    pose, t = scene.poses[frame], float(scene.times[frame])
+                    sem = renderer.render(pose, rig, t, semantic=True)["semantic"]
+                    for i, cam in enumerate(rig.camera_names):
+                        _write(folders[cam] / name, sem[i])
+                    label, blocking = bev_label(town, pose, t, geom)
+                    _write(folders["bev"] / name, label)
+                    label[occlusion_mask(blocking, rig, geom)] = _OCCLUDED
+                    _write(folders["bev+occlusion"] / name, label)
+                    count += 1
+                    bar.update()
+    return count
+
+
+def _write(path: Path, rgb: np.ndarray) -> None:
+    if not cv2.imwrite(str(path), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)):
+        raise BimapperError(f"cannot write {path}")
