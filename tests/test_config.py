@@ -29,6 +29,18 @@ def test_file_with_base_and_overrides(tmp_path):
     assert cfg.grid.build().shape == (200, 240) and cfg.camplane.height == 1.5
 
 
+def test_list_of_bases_is_laid_over_in_order(tmp_path):
+    (tmp_path / "a.yaml").write_text("name: a\nseed: 1\ndata:\n  rig: cam2bev-1_FRLR\n")
+    (tmp_path / "b.yaml").write_text("name: b\nseed: 2\n")
+    (tmp_path / "exp.yaml").write_text("base: [preset:tiny-cpu, a.yaml, b.yaml]\ndata:\n  classes: cam2bev\n")
+    cfg = load_config(tmp_path / "exp.yaml")
+    assert cfg.name == "b" and cfg.seed == 2 and cfg.data.rig == "cam2bev-1_FRLR" and cfg.data.classes == "cam2bev"
+    assert cfg.model.channels == 32  # from the preset, not overridden
+    (tmp_path / "bad.yaml").write_text("base: [a.yaml, 3]\n")
+    with pytest.raises(ConfigError, match="'base' must be a file name, preset:NAME or a list of them"):
+        load_config(tmp_path / "bad.yaml")
+
+
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [

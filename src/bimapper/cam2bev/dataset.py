@@ -148,7 +148,7 @@ class Cam2BEVDataset(Dataset):
         sample = self.sample_geometry(i)
         h, w = self.cfg.data.image_size_hw
         images = []
-        for cam, folder in self.folders.items():
+        for folder in self.folders.values():
             path = folder / self.names[i]
             rgb = read_png(path)
             if rgb.shape[:2] != self.rig.image_size_hw:

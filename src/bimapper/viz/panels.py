@@ -52,14 +52,15 @@ def plot_prediction(
     gs = axes[0, 0].get_gridspec()
     half = max(n // 2, 1)
     xmin, xmax, ymin, ymax = grid.extent
-    for k, (title, index_map) in enumerate(
+    invalid = ~batch["bev_valid"][index].cpu().numpy() if "bev_valid" in batch else None
+    for k, (title, index_map, mask) in enumerate(
         (
-            ("BEV ground truth", batch["bev_gt"][index].argmax(0).cpu().numpy()),
-            ("BEV prediction", out["bev_logits"][index].argmax(0).cpu().numpy()),
+            ("BEV ground truth (grey: not labelled)", batch["bev_gt"][index].argmax(0).cpu().numpy(), invalid),
+            ("BEV prediction", out["bev_logits"][index].argmax(0).cpu().numpy(), None),
         )
     ):
         ax = fig.add_subplot(gs[rows - 1, k * half : (k + 1) * half if k == 0 else n])
-        ax.imshow(colour_index(index_map, classes)[::-1], extent=(xmin, xmax, ymin, ymax))
+        ax.imshow(colour_index(index_map, classes, mask)[::-1], extent=(xmin, xmax, ymin, ymax))
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("ego x (m)", fontsize=7)
     fig.suptitle(batch["meta"][index]["sample_token"], fontsize=9)
