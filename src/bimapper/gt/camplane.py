@@ -4,7 +4,7 @@ For each camera, every cell of its plane ``y_c = h`` is mapped to ego (x, y) wit
 ``ego_T_cam`` (``geometry.camplane_cells_to_ego``; the y_c value only moves z, which is dropped) and
 the map vectors are rasterised there - from the map over a box that covers every plane's footprint,
 not from the cropped ego raster, so side cameras get ground truth beyond the BEV patch too. Lines
-keep the BEV raster's width in metres and its overlap priority. Soft targets: the planes are
+are drawn on the BEV grid's lattice with the BEV raster's thickness and overlap priority. Soft targets: the planes are
 sampled ``supersample`` x ``supersample`` times per cell and averaged (per-cell class coverage, the
 classes of a cell sum to 1). Cells whose centre lies outside the map's extent are invalid.
 
@@ -25,15 +25,51 @@ from bimapper.geometry import BEVGrid, CameraPlaneGrid, camplane_to_ego
 from bimapper.gt.raster import rasterise
 from bimapper.gt.vectors import MapVectorizer
 
-__all__ = ["camplane_gt", "reference_camplane_gt", "FINE_RES_M", "QUERY_MARGIN_M"]
+__all__ = ["camplane_gt", "reference_camplane_gt", "QUERY_MARGIN_M"]
 
-FINE_RES_M = 0.075  # metres per pixel of the ego-frame raster the planes are sampled from (0.15 / 2)
 QUERY_MARGIN_M = 2.0
 
 
-def _fine_thickness(painted_m: float) -> int:
-    """OpenCV thickness whose painted width (thickness + 2 px) is ``painted_m`` at FINE_RES_M."""
-    return max(int(round(painted_m / FINE_RES_M)) - 2, 1)
+@functools.lru_cache(maxsize=32)
+def _plane_lookup(
+    e_bytes: bytes, n: int, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
+) -> tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    """Per calibration (pose-independent, so cached): the footprint raster's grid (on the BEV grid's
+    lattice, covering every plane with margin), the flat raster index of every fine plane sample
+    ``(N, Xc, Zc, S)`` (a cell's S = supersample^2 samples), and the ego x and y ``(N, Xc, Zc)`` of each
+    cell's validity sample."""
+    e = torch.from_numpy(np.frombuffer(e_bytes, np.float64).reshape(n, 4, 4).copy())
+    fine = plane.with_shape((plane.shape[0] * supersample, plane.shape[1] * supersample))
+    # plane -> ego is affine per camera: xy = o + x_c ex + z_c ez, from the one mapping function
+    basis = camplane_to_ego(torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], dtype=torch.float64), fine.height, e)
+    o, ex, ez = (basis[:, 0]).numpy(), (basis[:, 1] - basis[:, 0]).numpy(), (basis[:, 2] - basis[:, 0]).numpy()
+    rx, rz = fine.res
+    xs = fine.xbound[0] + (np.arange(fine.shape[0]) + 0.5) * rx  # (Xf,) cell-centre x_c
+    zs = fine.zbound[0] + (np.arange(fine.shape[1]) + 0.5) * rz  # (Zf,) cell-centre z_c
+    g = (
+        o[:, None, None, :]
+        + ex[:, None, None, :] * xs[None, :, None, None]
+        + ez[:, None, None, :] * zs[None, None, :, None]
+    )
+    (bx0, _, res_x), (by0, _, res_y) = bev.xbound, bev.ybound
+    lo = np.array([bx0, by0]) + np.floor((g.reshape(-1, 2).min(0) - QUERY_MARGIN_M - (bx0, by0)) / (res_x, res_y)) * (
+        res_x,
+        res_y,
+    )
+    cells = np.ceil((g.reshape(-1, 2).max(0) + QUERY_MARGIN_M - lo) / (res_x, res_y)).astype(int)
+    grid = BEVGrid((lo[0], lo[0] + cells[0] * res_x, res_x), (lo[1], lo[1] + cells[1] * res_y, res_y))
+    col_row, _ = grid.metres_to_index(torch.from_numpy(g))
+    col_row = col_row.numpy()
+    flat = (col_row[..., 1].clip(0, grid.ny - 1) * grid.nx + col_row[..., 0].clip(0, grid.nx - 1)).astype(np.intp)
+    (xc, zc), s = plane.shape, supersample
+    by_cell = flat.reshape(n, xc, s, zc, s).transpose(0, 1, 3, 2, 4).reshape(n, xc, zc, s * s)  # a cell's samples
+    c = s // 2  # the fine sample at (or next to) each cell's centre decides its validity
+    centre = g[:, c::s, c::s]
+    return (
+        grid,
+        np.ascontiguousarray(by_cell),
+        (np.ascontiguousarray(centre[..., 0]), np.ascontiguousarray(centre[..., 1])),
+    )
 
 
 def camplane_gt(
@@ -48,79 +84,53 @@ def camplane_gt(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Soft camera-plane targets ``(N, K, Xc, Zc)`` float32 and validity ``(N, Xc, Zc)`` bool.
 
+    The map vectors are drawn once per sample on an ego-frame raster on the BEV grid's lattice
+    (same resolution and origin, larger extent: every plane's footprint with margin) with exactly
+    the BEV protocol's ``thickness`` and overlap band (the BEV raster's pixels); each plane's fine
+    samples then read it.
+
     Args:
         ego_T_cam: ``(N, 4, 4)`` the sample's extrinsics.
         plane: the ASL grid (its shape is the output shape).
-        bev: the BEV grid whose line width (``thickness`` px at its resolution) the planes keep.
+        bev: the BEV grid whose lattice and line width (``thickness`` px) the planes share.
     """
-    fine = plane.with_shape((plane.shape[0] * supersample, plane.shape[1] * supersample))
-    e = torch.as_tensor(ego_T_cam, dtype=torch.float64)
-    # plane -> ego is affine per camera: xy = o + x_c ex + z_c ez, from the one mapping function
-    basis = camplane_to_ego(torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], dtype=torch.float64), fine.height, e)
-    o, ex, ez = (basis[:, 0]).numpy(), (basis[:, 1] - basis[:, 0]).numpy(), (basis[:, 2] - basis[:, 0]).numpy()
-    rx, rz = fine.res
-    xs = fine.xbound[0] + (np.arange(fine.shape[0]) + 0.5) * rx  # (Xf,) cell-centre x_c
-    zs = fine.zbound[0] + (np.arange(fine.shape[1]) + 0.5) * rz  # (Zf,) cell-centre z_c
-
-    def ego(k: int) -> np.ndarray:  # (N, Xf, Zf) ego coordinate k (0 = x, 1 = y) of every fine sample
-        a = (o[:, k, None] + ex[:, k, None] * xs[None, :]).astype(np.float32)  # (N, Xf)
-        b = (ez[:, k, None] * zs[None, :]).astype(np.float32)  # (N, Zf)
-        return a[:, :, None] + b[:, None, :]
-
-    gx, gy = ego(0), ego(1)
-    corners = np.stack([g[:, [0, -1]][:, :, [0, -1]].ravel() for g in (gx, gy)], -1)  # footprints: parallelograms
-    lo = np.floor((corners.min(0) - QUERY_MARGIN_M) / FINE_RES_M) * FINE_RES_M
-    hi = np.ceil((corners.max(0) + QUERY_MARGIN_M) / FINE_RES_M) * FINE_RES_M
-    grid = BEVGrid((lo[0], hi[0], FINE_RES_M), (lo[1], hi[1], FINE_RES_M))
+    e = np.ascontiguousarray(ego_T_cam, np.float64)
+    grid, samples, centres = _plane_lookup(e.tobytes(), len(e), plane, supersample, bev)
     vectors = vectorizer.vectors(global_T_ego, grid.extent)
-    res = bev.res[0]
-    index, _ = rasterise(
-        vectors,
-        grid,
-        _fine_thickness((thickness + 2) * res),
-        num_classes,
-        band=_fine_thickness((thickness + 6) * res),
-        instances=False,
-    )
-    inv = np.float32(1.0 / FINE_RES_M)
-    cols = ((gx - np.float32(grid.xbound[0])) * inv).astype(np.int32)  # >= 0 by construction: floor == trunc
-    rows = ((gy - np.float32(grid.ybound[0])) * inv).astype(np.int32)
-    np.clip(cols, 0, grid.nx - 1, out=cols)
-    np.clip(rows, 0, grid.ny - 1, out=rows)
-    labels = index.ravel()[rows.ravel() * grid.nx + cols.ravel()].reshape(gx.shape)  # (N, Xf, Zf)
-    n, xc, zc = labels.shape[0], plane.shape[0], plane.shape[1]
-    cover = _coverage(labels, (n, xc, zc), supersample, num_classes)
+    index, _ = rasterise(vectors, grid, thickness, num_classes, instances=False)
+    cover = _coverage(index, samples, num_classes)
     xmin, ymin, xmax, ymax = vectorizer.source.bounds
-    centre = supersample // 2  # the fine sample at (or next to) each cell's centre decides its validity
-    cxy = np.stack(
-        [gx[:, centre::supersample, centre::supersample], gy[:, centre::supersample, centre::supersample]], -1
-    )
-    gpts = _to_global(cxy, global_T_ego)
-    valid = (gpts[..., 0] >= xmin) & (gpts[..., 0] <= xmax) & (gpts[..., 1] >= ymin) & (gpts[..., 1] <= ymax)
+    gx, gy = _to_global(centres, global_T_ego)
+    valid = (gx >= xmin) & (gx <= xmax) & (gy >= ymin) & (gy <= ymax)
     return cover, valid
 
 
-@functools.lru_cache(maxsize=8)
-def _cell_offsets(n: int, xc: int, zc: int, s: int, k: int) -> np.ndarray:
-    """``cell index * k`` for every fine sample, in the fine samples' (N, Xc*s, Zc*s) order."""
-    cells = np.arange(n * xc * zc, dtype=np.int64).reshape(n, xc, 1, zc, 1) * k
-    return np.ascontiguousarray(np.broadcast_to(cells, (n, xc, s, zc, s))).ravel()
+def _coverage(index: np.ndarray, samples: np.ndarray, k: int) -> np.ndarray:
+    """Fraction of each class among the samples of every cell: ``(N, K, Xc, Zc)`` float32.
+
+    ``samples (N, Xc, Zc, S)`` are flat indices into the class-index raster ``index``. With K <= 4
+    and S <= 255 each class adds 1 to its own byte of a uint32 (one gather and one sum count all
+    classes at once); otherwise a bincount.
+    """
+    s = samples.shape[-1]
+    if k <= 4 and s <= 255:
+        packed = np.left_shift(np.uint32(1), index.astype(np.uint32) << np.uint32(3))  # class c -> byte c
+        total = packed.ravel()[samples].sum(-1, dtype=np.uint32)  # (N, Xc, Zc)
+        counts = np.moveaxis(total.astype("<u4").view(np.uint8).reshape(*total.shape, 4)[..., :k], -1, 1)
+    else:
+        cells = np.arange(samples[..., 0].size).reshape(samples.shape[:-1])[..., None] * k
+        flat = (cells + index.ravel()[samples]).ravel()
+        counts = np.bincount(flat, minlength=samples[..., 0].size * k).reshape(*samples.shape[:-1], k)
+        counts = np.moveaxis(counts, -1, 1)
+    return counts.astype(np.float32) / np.float32(s)
 
 
-def _coverage(labels: np.ndarray, shape: tuple[int, int, int], s: int, k: int) -> np.ndarray:
-    """Fraction of each class among the s x s labels of every cell: ``(N, K, Xc, Zc)`` float32."""
-    n, xc, zc = shape
-    flat = _cell_offsets(n, xc, zc, s, k) + labels.ravel()
-    counts = np.bincount(flat, minlength=n * xc * zc * k).reshape(n, xc, zc, k)
-    return (counts.transpose(0, 3, 1, 2) / float(s * s)).astype(np.float32)
-
-
-def _to_global(xy: np.ndarray, global_T_ego: np.ndarray) -> np.ndarray:
+def _to_global(xy: tuple[np.ndarray, np.ndarray], global_T_ego: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Yaw-only ego (x, y) -> global (x, y)."""
     yaw = math.atan2(global_T_ego[1, 0], global_T_ego[0, 0])
     c, s = math.cos(yaw), math.sin(yaw)
-    x, y = xy[..., 0], xy[..., 1]
-    return np.stack([c * x - s * y + global_T_ego[0, 3], s * x + c * y + global_T_ego[1, 3]], -1)
+    x, y = xy
+    return c * x - s * y + global_T_ego[0, 3], s * x + c * y + global_T_ego[1, 3]
 
 
 def reference_camplane_gt(

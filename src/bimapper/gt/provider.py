@@ -33,7 +33,7 @@ from bimapper.maps import MapSource
 
 __all__ = ["GTProvider", "WithGT", "GT_VERSION", "default_map_lookup"]
 
-GT_VERSION = 1  # bump when the ground-truth code changes what it produces
+GT_VERSION = 2  # bump when the ground-truth code changes what it produces
 
 
 def default_map_lookup(cfg: Config) -> Callable[[str], MapSource]:

@@ -30,26 +30,25 @@ def pixel_coords(points: np.ndarray, grid: BEVGrid) -> np.ndarray:
     return np.floor(np.round((points - origin) / np.array(grid.res), 6)).astype(np.int32)
 
 
-def _draw(
-    shape: tuple[int, int],
-    vectors: list[MapVector],
-    cls: int,
-    thickness: int,
-    grid: BEVGrid,
-    value: int | None = None,
-    out: np.ndarray | None = None,
-) -> np.ndarray:
-    canvas = np.zeros(shape, np.uint8) if out is None else out
-    for v in vectors:
-        if v.cls == cls:
-            cv2.polylines(
-                canvas,
-                [pixel_coords(v.points, grid)],
-                False,
-                v.instance if value is None else value,
-                thickness=thickness,
-            )
-    return canvas
+def _class_pixels(vectors: list[MapVector], grid: BEVGrid) -> dict[int, tuple[list[np.ndarray], list[int]]]:
+    """Class -> (pixel polylines, instance ids), with one ``pixel_coords`` call for all points."""
+    if not vectors:
+        return {}
+    pix = pixel_coords(np.concatenate([v.points for v in vectors]), grid)
+    parts = np.split(pix, np.cumsum([len(v.points) for v in vectors])[:-1])
+    out: dict[int, tuple[list[np.ndarray], list[int]]] = {}
+    for v, p in zip(vectors, parts, strict=True):
+        lines, ids = out.setdefault(v.cls, ([], []))
+        lines.append(p)
+        ids.append(v.instance)
+    return out
+
+
+def _mask(shape: tuple[int, int], lines: list[np.ndarray], thickness: int) -> np.ndarray:
+    canvas = np.zeros(shape, np.uint8)
+    if lines:
+        cv2.polylines(canvas, lines, False, 1, thickness=thickness)  # one call: same pixels as one per line
+    return canvas.view(bool)
 
 
 def rasterise(
@@ -65,19 +64,22 @@ def rasterise(
     """
     band = thickness + 4 if band is None else band
     shape = grid.shape
-    masks = {c: _draw(shape, vectors, c, thickness, grid, 1).astype(bool) for c in range(1, num_classes)}
+    by_class = _class_pixels(vectors, grid)
     index = np.zeros(shape, np.uint8)
     taken = np.zeros(shape, bool)  # union of the wide bands of higher-priority classes
-    for c in PRIORITY:
-        if c not in masks:
-            continue
-        index[masks[c] & ~taken] = c
-        taken |= _draw(shape, vectors, c, band, grid, 1).astype(bool)
+    order = [c for c in PRIORITY if c < num_classes and c in by_class]
+    for k, c in enumerate(order):
+        lines = by_class[c][0]
+        index[_mask(shape, lines, thickness) & ~taken] = c
+        if k + 1 < len(order):  # the lowest class's band erases nothing
+            taken |= _mask(shape, lines, band)
     if not instances:
         return index, None
     ids = np.zeros(shape, np.int32)
-    for c in PRIORITY:  # each pixel keeps the id of a vector of its final class
-        drawn = _draw(shape, vectors, c, thickness, grid, out=np.zeros(shape, np.int32))
+    for c in order:  # each pixel keeps the id of a vector of its final class
+        drawn = np.zeros(shape, np.int32)
+        for line, instance in zip(*by_class[c], strict=True):
+            cv2.polylines(drawn, [line], False, instance, thickness=thickness)
         ids[index == c] = drawn[index == c]
     return index, ids
 

@@ -61,6 +61,37 @@ def resample_line(line: LineString, step: float = 1.0) -> np.ndarray:
     return shapely.get_coordinates(shapely.line_interpolate_point(line, distances))
 
 
+def _affine(geoms: np.ndarray, m: list[float]) -> np.ndarray:
+    """``shapely.affinity.affine_transform`` of an array of geometries in one call (same arithmetic)."""
+    a = np.array([[m[0], m[1]], [m[2], m[3]]])
+    off = np.array([m[4], m[5]])
+    return shapely.transform(geoms, lambda xy: np.matmul(a, xy.T).T + off)
+
+
+def _line_parts(geoms: np.ndarray, with_index: bool = False):
+    """The non-empty LineString parts of an array of clipping results, in order (and, with
+    ``with_index``, the index of the geometry each came from)."""
+    parts, i1 = shapely.get_parts(geoms, return_index=True)
+    parts, i2 = shapely.get_parts(parts, return_index=True)
+    keep = (shapely.get_type_id(parts) == 1) & ~shapely.is_empty(parts)
+    return (list(parts[keep]), i1[i2][keep]) if with_index else list(parts[keep])
+
+
+def resample_lines(lines: list[LineString], step: float = 1.0) -> list[np.ndarray]:
+    """:func:`resample_line` of many lines with one shapely call."""
+    if not lines:
+        return []
+    arr = np.array(lines, dtype=object)
+    length = shapely.length(arr)
+    n = np.where(length > 0, np.maximum(np.ceil(length / step), 1), 0).astype(np.int64)
+    offsets = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    distances = offsets * step
+    keep = distances < np.repeat(length, n)
+    which = np.repeat(np.arange(len(arr)), n)[keep]
+    pts = shapely.get_coordinates(shapely.line_interpolate_point(arr[which], distances[keep]))
+    return np.split(pts, np.cumsum(np.bincount(which, minlength=len(arr)))[:-1])
+
+
 def _lines(geom: BaseGeometry) -> list[LineString]:
     """The LineString parts of a clipping result (points and empties dropped)."""
     if geom.is_empty:
@@ -112,18 +143,28 @@ def boundary_lines(
     line starts where the ring enters the extent.
     """
     out = []
+    clip_rings = []
     for r, pieces in near.items():
         if len(pieces) == counts[r]:  # every piece near: the ring may lie entirely inside
             ring = affine_transform(rings[r], to_ego)
             if ring.within(inner):
-                out.append(ring)
+                out.append((r, ring))
                 continue
-        clipped = []
-        for piece in pieces:
-            clipped += _lines(affine_transform(piece, to_ego).intersection(inner))
-        if clipped:
-            out += _lines(linemerge(clipped, directed=True))
-    return out
+        clip_rings.append(r)
+    if clip_rings:  # clip every piece of the other rings in one call, then merge each ring's pieces
+        pieces = np.array([p for r in clip_rings for p in near[r]], dtype=object)
+        owner = np.repeat(clip_rings, [len(near[r]) for r in clip_rings])
+        parts, index = _line_parts(shapely.intersection(_affine(pieces, to_ego), inner), with_index=True)
+        by_ring: dict[int, list[LineString]] = {}
+        for part, i in zip(parts, index, strict=True):
+            by_ring.setdefault(int(owner[i]), []).append(part)
+        for r, ring_parts in by_ring.items():
+            if len(ring_parts) == 1:  # nothing to merge
+                out.append((r, ring_parts[0]))
+            else:
+                out += [(r, line) for line in _lines(linemerge(ring_parts, directed=True))]
+    order = {r: i for i, r in enumerate(near)}  # rings in the order they were found
+    return [line for _, line in sorted(out, key=lambda item: order[item[0]])]
 
 
 class MapVectorizer:
@@ -187,22 +228,24 @@ class MapVectorizer:
         )
         patch = self.patch(global_T_ego, extent)
         lines: list[tuple[int, LineString]] = []
-        for layer in ("road_divider", "lane_divider"):
-            for g in self._records(layer, patch):
-                for part in _lines(affine_transform(g, to_ego).intersection(region)):
-                    lines.append((1, part))
-        for poly in self._records("ped_crossing", patch):
-            ring = np.asarray(affine_transform(poly.exterior, to_ego).coords)
-            edges = [LineString(ring[i : i + 2]) for i in range(len(ring) - 1)]
-            order = sorted(range(len(edges)), key=lambda i: -edges[i].length)[:2]
-            for i in sorted(order):
-                for part in _lines(edges[i].intersection(region)):
-                    lines.append((2, part))
+        dividers = self._records("road_divider", patch) + self._records("lane_divider", patch)
+        if dividers:
+            ego = _affine(np.array(dividers, dtype=object), to_ego)
+            lines += [(1, part) for part in _line_parts(shapely.intersection(ego, region))]
+        crossings = self._records("ped_crossing", patch)
+        if crossings:
+            rings = _affine(shapely.get_exterior_ring(np.array(crossings, dtype=object)), to_ego)
+            edges = []
+            for ring in rings:  # the two longest edges of each unclipped exterior ring, in ring order
+                xy = shapely.get_coordinates(ring)
+                segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], 1))
+                order = np.argsort(-shapely.length(segs), kind="stable")[:2]
+                edges += list(segs[np.sort(order)])
+            lines += [(2, part) for part in _line_parts(shapely.intersection(np.array(edges, dtype=object), region))]
         for part in boundary_lines(*self._boundary_input(patch), to_ego, inner):
             lines.append((3, part))
         out = []
-        for cls, line in lines:
-            pts = resample_line(line, step)
+        for (cls, _), pts in zip(lines, resample_lines([line for _, line in lines], step), strict=True):
             if len(pts) >= 2:
                 out.append(MapVector(cls, pts, len(out) + 1))
         return out
