@@ -3,8 +3,9 @@ import math
 import pytest
 import torch
 
-from bimapper.config import AMLConfig
-from bimapper.losses import aml_losses, aml_schedule, asl_loss, bev_bce, mutual_loss
+from bimapper.config import AMLConfig, load_config
+from bimapper.errors import ConfigError
+from bimapper.losses import aml_losses, aml_schedule, asl_loss, bev_bce, bev_pos_weights, mutual_loss
 
 
 def test_aml_schedule_is_a_pure_function_of_epoch():
@@ -59,6 +60,16 @@ def test_bev_bce_honours_valid_and_pos_weight():
     # valid cell: channel 0 positive (2.13 * log 2), channel 1 negative (log 2)
     assert math.isclose(bev_bce(logits, gt, valid, 2.13).item(), (2.13 + 1) * math.log(2) / 2, rel_tol=1e-6)
     assert math.isclose(bev_bce(logits, gt, None, 1.0).item(), math.log(2), rel_tol=1e-6)
+
+
+def test_per_class_pos_weight():
+    cfg = load_config(None, ["loss.bev_class_pos_weight={ped_crossing: 6.0}"])
+    assert bev_pos_weights(cfg) == [2.13, 2.13, 6.0, 2.13]
+    logits, gt = torch.zeros(1, 4, 1, 1), torch.tensor([0.0, 0.0, 1.0, 0.0]).view(1, 4, 1, 1)
+    # one cell: ped_crossing positive (6 log 2), three negatives (log 2 each), mean over 4 channels
+    assert math.isclose(bev_bce(logits, gt, None, bev_pos_weights(cfg)).item(), 9 * math.log(2) / 4, rel_tol=1e-6)
+    with pytest.raises(ConfigError, match=r"unknown class\(es\) \['crosswalk'\]"):
+        bev_pos_weights(load_config(None, ["loss.bev_class_pos_weight={crosswalk: 6.0}"]))
 
 
 def test_asl_sums_cameras_and_means_cells():

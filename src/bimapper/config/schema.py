@@ -234,6 +234,7 @@ class LossConfig:
     """Loss terms and weights (SPEC section 5)."""
 
     bev_pos_weight: float = 2.13  # BCE pos_weight on every BEV channel
+    bev_class_pos_weight: dict[str, float] = field(default_factory=dict)  # per-class overrides, by class name
     asl_type: Literal["ce", "bce"] = "ce"  # bce: the released code's form
     asl_weight: float = 1.0
     aml_weight: float = 0.1

@@ -5,10 +5,25 @@ from __future__ import annotations
 import torch
 
 from bimapper.config import Config
+from bimapper.data.classes import get_class_set
+from bimapper.errors import ConfigError
 from bimapper.losses.aml import aml_losses, aml_schedule, mutual_loss
 from bimapper.losses.terms import asl_loss, bev_bce
 
-__all__ = ["aml_losses", "aml_schedule", "asl_loss", "bev_bce", "compute_losses", "mutual_loss"]
+__all__ = ["aml_losses", "aml_schedule", "asl_loss", "bev_bce", "bev_pos_weights", "compute_losses", "mutual_loss"]
+
+
+def bev_pos_weights(cfg: Config) -> float | list[float]:
+    """The BCE pos_weight of every BEV channel: ``loss.bev_pos_weight``, with the per-class overrides
+    of ``loss.bev_class_pos_weight`` (class names of the configured class set)."""
+    lc = cfg.loss
+    if not lc.bev_class_pos_weight:
+        return lc.bev_pos_weight
+    names = get_class_set(cfg.data.classes).names
+    unknown = sorted(set(lc.bev_class_pos_weight) - set(names))
+    if unknown:
+        raise ConfigError(f"loss.bev_class_pos_weight: unknown class(es) {unknown}; classes: {', '.join(names)}")
+    return [lc.bev_class_pos_weight.get(n, lc.bev_pos_weight) for n in names]
 
 
 def compute_losses(outputs: dict[str, torch.Tensor], batch: dict, epoch: int, cfg: Config) -> dict[str, torch.Tensor]:
@@ -18,7 +33,7 @@ def compute_losses(outputs: dict[str, torch.Tensor], batch: dict, epoch: int, cf
     ``aml_lv_to_gv`` / ``aml_gv_to_lv`` per the AML schedule at ``epoch`` (0-based).
     """
     lc = cfg.loss
-    terms = {"bev": bev_bce(outputs["bev_logits"], batch["bev_gt"], batch.get("bev_valid"), lc.bev_pos_weight)}
+    terms = {"bev": bev_bce(outputs["bev_logits"], batch["bev_gt"], batch.get("bev_valid"), bev_pos_weights(cfg))}
     total = terms["bev"]
     if "camplane_logits" in outputs and "camplane_gt" in batch:
         terms["asl"] = asl_loss(

@@ -8,13 +8,18 @@ import torch.nn.functional as F
 __all__ = ["bev_bce", "asl_loss"]
 
 
-def bev_bce(logits: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor | None, pos_weight: float) -> torch.Tensor:
+def bev_bce(
+    logits: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor | None, pos_weight: float | list[float]
+) -> torch.Tensor:
     """BCE-with-logits on every channel (``pos_weight`` on each), mean over valid cells and channels.
 
     Args:
         logits: ``(B, K, Y, X)``; gt: ``(B, K, Y, X)`` one-hot; valid: ``(B, Y, X)`` bool or None.
     """
-    weight = logits.new_full((logits.shape[1], 1, 1), pos_weight)
+    if isinstance(pos_weight, (int, float)):
+        weight = logits.new_full((logits.shape[1], 1, 1), float(pos_weight))
+    else:
+        weight = logits.new_tensor(pos_weight).reshape(-1, 1, 1)
     per = F.binary_cross_entropy_with_logits(logits, gt.to(logits.dtype), pos_weight=weight, reduction="none")
     if valid is None:
         return per.mean()

@@ -56,20 +56,17 @@ def run(args: argparse.Namespace) -> int:
     if "train_step_s" in timing:
         line += f", training step median {timing['train_step_s'] * 1e3:.1f} ms"
     print(line + f" (median of {args.repeats} after {args.warmup} warm-up)")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(
-                {
-                    "config": cfg.name,
-                    "threads": args.threads,
-                    "device": args.device,
-                    **timing,
-                    "total_parameters": report["total_parameters"],
-                    "macs": report["macs"]["total"],
-                },
-                f,
-                indent=2,
-            )
+    _write_json(
+        args,
+        cfg,
+        {
+            "threads": args.threads,
+            "device": args.device,
+            **timing,
+            "total_parameters": report["total_parameters"],
+            "macs": report["macs"]["total"],
+        },
+    )
     return 0
 
 
@@ -84,9 +81,7 @@ def _synthetic(cfg, args: argparse.Namespace) -> int:
         f"{figures['sample_s'] * 1e3:.1f} ms per sample (median of {args.repeats}), "
         f"{figures['samples_per_s']:.1f} samples/s"
     )
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump({"config": cfg.name, "image_size_hw": [h, w], **figures}, f, indent=2)
+    _write_json(args, cfg, {"image_size_hw": [h, w], **figures})
     return 0
 
 
@@ -102,9 +97,7 @@ def _gt(cfg, args: argparse.Namespace) -> int:
         f"BEV raster alone: indexed {f['bev_indexed_ms']:.1f} ms, "
         f"scanning {f['bev_scan_ms']:.1f} ms, {f['bev_speedup']:.1f}x"
     )
-    if args.json:
-        with open(args.json, "w") as fh:
-            json.dump({"config": cfg.name, **f}, fh, indent=2)
+    _write_json(args, cfg, f)
     return 0
 
 
@@ -119,7 +112,12 @@ def _loader(cfg, args: argparse.Namespace) -> int:
         f"truth, {f['workers']} workers, batch {f['batch_size']}: {f['samples_per_s']:.1f} samples/s "
         f"({f['timed_samples']} samples timed)"
     )
+    _write_json(args, cfg, f)
+    return 0
+
+
+def _write_json(args: argparse.Namespace, cfg, figures: dict) -> None:
+    """Write ``figures`` (with the config name) to ``--json`` when given."""
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"config": cfg.name, **f}, fh, indent=2)
-    return 0
+            json.dump({"config": cfg.name, **figures}, fh, indent=2)
