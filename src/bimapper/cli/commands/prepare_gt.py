@@ -75,6 +75,11 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         args.overrides = [*args.overrides, f"gt.cache={args.out}"]
     cfg = config_from_args(args)
+    if cfg.data.dataset == "cam2bev":
+        raise ConfigError(
+            "data.dataset: Cam2BEV brings its own BEV labels (decoded per sample); there is no map "
+            "ground truth to prepare"
+        )
     if cfg.gt.cache is None:
         raise ConfigError("gt.cache: set a cache folder (--out DIR or --set gt.cache=DIR)")
     save_config(cfg, cfg.gt.cache)
