@@ -20,10 +20,10 @@ from bimapper.viz.figures import save_figure  # noqa: E402
 
 
 def colour_index(index: np.ndarray, classes: ClassSet, invalid: np.ndarray | None = None) -> np.ndarray:
-    """Class-index map -> RGB uint8 in the registry colours (invalid cells grey)."""
+    """Class-index map -> RGB uint8 in the registry colours (invalid cells light grey)."""
     rgb = np.array(classes.colours, np.uint8)[index]
     if invalid is not None:
-        rgb[invalid] = (110, 110, 110)
+        rgb[invalid] = (215, 215, 215)
     return rgb
 
 
@@ -80,11 +80,14 @@ def plot_gt(
         ax.axis("off")
     ax = fig.add_subplot(gs[:, cols:])
     bev = np.asarray(sample["bev_gt"]).argmax(axis=0)
+    invalid = ~np.asarray(sample["bev_valid"]) if "bev_valid" in sample else None
     xmin, xmax, ymin, ymax = grid.extent
-    ax.imshow(colour_index(bev, classes)[::-1], extent=(xmin, xmax, ymin, ymax))  # rows flipped: ego left up
+    ax.imshow(colour_index(bev, classes, invalid)[::-1], extent=(xmin, xmax, ymin, ymax))  # rows flipped: ego left up
     ax.add_patch(plt.Rectangle((-1.0, -0.95), 4.9, 1.9, color="#2060ff"))
     ax.set(xlabel="ego x (m)", ylabel="ego y (m)", title=f"BEV ground truth  {sample['meta']['sample_token']}")
-    for c in range(1, classes.num_classes):
+    for c in range(classes.num_classes):
+        if c == classes.background:
+            continue
         ax.plot([], [], "s", color=colours[c], label=classes.names[c])
     ax.legend(loc="upper right", fontsize=7)
     return save_figure(fig, path)

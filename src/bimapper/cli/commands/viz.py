@@ -47,16 +47,13 @@ def run(args: argparse.Namespace) -> int:
         from bimapper.gt.provider import GTProvider
         from bimapper.viz.gt import plot_gt
 
-        sample = base_dataset(cfg, args.split)[args.index]
-        provider = GTProvider(cfg)
-        path = plot_gt(
-            provider.attach(sample),
-            provider.vectors(sample),
-            get_class_set(cfg.data.classes),
-            provider.grid,
-            provider.plane,
-            args.out,
-        )
+        ds = base_dataset(cfg, args.split)
+        sample, vectors = ds[args.index], []
+        if not getattr(ds, "provides_targets", False):  # map ground truth: also draw the vectors
+            provider = GTProvider(cfg)
+            sample, vectors = provider.attach(sample), provider.vectors(sample)
+        classes = get_class_set(cfg.data.classes)
+        path = plot_gt(sample, vectors, classes, cfg.grid.build(), cfg.camplane.asl_grid(), args.out)
         print(f"wrote {path}")
         return 0
     if cfg.data.dataset != "synthetic":
