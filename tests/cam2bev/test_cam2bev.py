@@ -188,3 +188,15 @@ def test_train_and_eval_end_to_end_with_the_cam2bev_protocol(export, tmp_path):
     gt = tmp_path / "gt"
     assert main(["eval", "--gt-as-pred", "--config", "cam2bev-tiny", *sets, "--out", str(gt)]) == 0
     assert json.loads((gt / "metrics.json").read_text())["miou"] == pytest.approx(1.0)
+
+
+def test_viz_gt_draws_a_cam2bev_sample(export, tmp_path, capsys):
+    out = tmp_path / "gt.png"
+    assert main(["viz", "gt", "--config", "cam2bev-tiny", "--set", f"data.root={export}", "--out", str(out)]) == 0
+    image = cv2.imread(str(out))
+    assert image is not None and image.shape[0] > 300 and image.shape[1] > 600
+
+
+def test_prepare_gt_says_cam2bev_has_its_own_labels(export, tmp_path, capsys):
+    assert main(["prepare-gt", "--config", "cam2bev-tiny", "--set", f"data.root={export}", "--out", str(tmp_path)]) != 0
+    assert "Cam2BEV brings its own BEV labels" in capsys.readouterr().err
