@@ -13,6 +13,11 @@ data:
     frames: 20
 gt:
   line_width: 2  # 2 px at 0.3125 m = 0.62 m nominal, the closest to the paper's 0.75 m (5 px at 0.15 m)
+loss:
+  # not the paper's loss (2.13 on every channel): in the 14-minute budget the crossings (1.2% of the
+  # BEV pixels) are never predicted with it (IoU 0.0, also with 6.0 on ped_crossing); a lighter
+  # background and a heavy crossing weight make them learnable (docs/PERFORMANCE.md)
+  bev_class_pos_weight: {background: 1.0, ped_crossing: 20.0}
 model:
   aml: {start_epoch: 2}
 train:
@@ -21,6 +26,6 @@ train:
   lr: 0.001
   milestones: [8]  # one decay for the last epoch: the short run is still improving fast
   samples_per_epoch: 240
-  val_samples: 40
+  val_samples: 16  # the per-epoch curve; the final evaluation uses all 80 held-out samples
   num_workers: 1
   log_every_n_steps: 10
