@@ -24,21 +24,13 @@ from bimapper.cam2bev.labels import LabelGeometry, label_camplane, label_to_grid
 from bimapper.cam2bev.palette import OCCLUDED, decode_label
 from bimapper.config import Config
 from bimapper.data.classes import get_class_set
+from bimapper.data.images import read_rgb
 from bimapper.errors import ConfigError, DatasetError
 from bimapper.rigs import load_rig
 
-__all__ = ["Cam2BEVDataset", "read_png"]
+__all__ = ["Cam2BEVDataset"]
 
 _CLASS_SETS = ("cam2bev", "cam2bev-occluded")
-
-
-def read_png(path: Path) -> np.ndarray:
-    """``(H, W, 3)`` uint8 RGB of ``path``; a missing or unreadable file is an error naming it."""
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if bgr is None:
-        what = "is missing" if not path.is_file() else "is not a readable image (corrupt or truncated?)"
-        raise DatasetError(f"Cam2BEV image {path} {what}")
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
 
 def _pair(folders: dict[str, Path]) -> list[str]:
@@ -113,7 +105,7 @@ class Cam2BEVDataset(Dataset):
     def targets(self, i: int) -> dict[str, torch.Tensor]:
         """``bev_gt (C, Y, X)`` one-hot, ``bev_valid``, ``camplane_gt (N, C, Xc, Zc)``, ``camplane_valid``."""
         path = self.label_folder / self.names[i]
-        rgb = read_png(path)
+        rgb = read_rgb(path, "Cam2BEV image")
         if rgb.shape[:2] != self.geom.image_size_hw:
             raise DatasetError(
                 f"Cam2BEV label {path} is {rgb.shape[1]} x {rgb.shape[0]}, the rig's "
@@ -150,7 +142,7 @@ class Cam2BEVDataset(Dataset):
         images = []
         for folder in self.folders.values():
             path = folder / self.names[i]
-            rgb = read_png(path)
+            rgb = read_rgb(path, "Cam2BEV image")
             if rgb.shape[:2] != self.rig.image_size_hw:
                 raise DatasetError(
                     f"Cam2BEV image {path} is {rgb.shape[1]} x {rgb.shape[0]}, the rig "

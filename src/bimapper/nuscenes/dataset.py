@@ -22,6 +22,7 @@ import torch
 from torch.utils.data import Dataset
 
 from bimapper.config import Config
+from bimapper.data.images import read_rgb
 from bimapper.errors import ConfigError, DatasetError
 from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
 from bimapper.nuscenes.checks import check_dataroot, check_map_expansion, check_split
@@ -38,20 +39,17 @@ def pose_matrix(rotation_wxyz: list[float], translation: list[float]) -> np.ndar
 
 def read_image(path: Path, size_hw: tuple[int, int], expected_hw: tuple[int, int]) -> np.ndarray:
     """``(3, H, W)`` uint8 RGB of ``path`` resized to ``size_hw``; errors name the file."""
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if bgr is None:
-        what = "is missing" if not path.is_file() else "is not a readable image (corrupt or truncated?)"
-        raise DatasetError(f"nuScenes image {path} {what}")
-    if bgr.shape[:2] != tuple(expected_hw):
+    rgb = read_rgb(path, "nuScenes image")
+    if rgb.shape[:2] != tuple(expected_hw):
         raise DatasetError(
-            f"nuScenes image {path} is {bgr.shape[1]} x {bgr.shape[0]}, its sample_data says "
+            f"nuScenes image {path} is {rgb.shape[1]} x {rgb.shape[0]}, its sample_data says "
             f"{expected_hw[1]} x {expected_hw[0]}"
         )
     h, w = size_hw
-    if (h, w) != bgr.shape[:2]:
-        shrink = h < bgr.shape[0] and w < bgr.shape[1]
-        bgr = cv2.resize(bgr, (w, h), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
-    return np.ascontiguousarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB).transpose(2, 0, 1))
+    if (h, w) != rgb.shape[:2]:
+        shrink = h < rgb.shape[0] and w < rgb.shape[1]
+        rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+    return np.ascontiguousarray(rgb.transpose(2, 0, 1))
 
 
 class NuScenesDataset(Dataset):
