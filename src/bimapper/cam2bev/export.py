@@ -29,7 +29,7 @@ from bimapper.config import Config, with_overrides
 from bimapper.errors import BimapperError, ConfigError
 from bimapper.rigs import Rig
 from bimapper.synthetic.dataset import _town, scene_of
-from bimapper.synthetic.render import Renderer
+from bimapper.synthetic.render import Renderer, polygon_contours
 
 __all__ = ["export_cam2bev", "bev_label", "occlusion_mask"]
 
@@ -47,17 +47,10 @@ _OCCLUDED = (150, 150, 150)
 
 
 def _fill(image: np.ndarray, geoms, colour, to_pixel) -> None:
-    """Fill (multi)polygons given in ego metres into ``image`` (rings even-odd: holes honoured)."""
-    geoms = [g for g in geoms if g is not None and not g.is_empty]
-    if not geoms:
-        return
-    parts = shapely.get_parts(np.array(geoms, dtype=object))
-    rings = shapely.get_rings(parts[shapely.get_type_id(parts) == 3])
-    if rings.size == 0:
-        return
-    pix = np.round(to_pixel(shapely.get_coordinates(rings)) * 16).astype(np.int32)
-    contours = np.split(pix, np.cumsum(shapely.get_num_coordinates(rings))[:-1])
-    cv2.fillPoly(image, contours, colour, lineType=cv2.LINE_8, shift=4)
+    """Fill (multi)polygons given in global metres into ``image`` (holes honoured)."""
+    contours = polygon_contours(geoms, to_pixel)
+    if contours:
+        cv2.fillPoly(image, contours, colour, lineType=cv2.LINE_8, shift=4)
 
 
 def bev_label(town, global_T_ego: np.ndarray, t: float, geom: LabelGeometry) -> tuple[np.ndarray, np.ndarray]:

@@ -53,12 +53,7 @@ def yaw_of(global_T_ego: np.ndarray) -> float:
 
 def resample_line(line: LineString, step: float = 1.0) -> np.ndarray:
     """Points at 0, step, 2 step, ... strictly below the line's length (HDMapNet's rule)."""
-    n = max(int(math.ceil(line.length / step)), 1) if line.length > 0 else 0
-    if n == 0:
-        return np.zeros((0, 2))
-    distances = np.arange(n) * step
-    distances = distances[distances < line.length] if line.length > 0 else distances[:1]
-    return shapely.get_coordinates(shapely.line_interpolate_point(line, distances))
+    return resample_lines([line], step)[0]
 
 
 def _affine(geoms: np.ndarray, m: list[float]) -> np.ndarray:
@@ -78,7 +73,7 @@ def _line_parts(geoms: np.ndarray, with_index: bool = False):
 
 
 def resample_lines(lines: list[LineString], step: float = 1.0) -> list[np.ndarray]:
-    """:func:`resample_line` of many lines with one shapely call."""
+    """:func:`resample_line` of many lines with one shapely call (a zero-length line gives no point)."""
     if not lines:
         return []
     arr = np.array(lines, dtype=object)

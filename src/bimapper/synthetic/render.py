@@ -31,7 +31,7 @@ from shapely.geometry import Polygon, box
 from bimapper.rigs import Rig
 from bimapper.synthetic.town import Box3D, Town
 
-__all__ = ["RenderConfig", "Lighting", "Renderer", "SEMANTIC_PALETTE"]
+__all__ = ["RenderConfig", "Lighting", "Renderer", "SEMANTIC_PALETTE", "polygon_contours"]
 
 # Cam2BEV / Cityscapes colours of the classes the synthetic world renders (RGB).
 SEMANTIC_PALETTE = {
@@ -103,6 +103,23 @@ class Lighting:
         return cls(sun, float(rng.uniform(0.8, 1.15)), tint)  # type: ignore[arg-type]
 
 
+def polygon_contours(geoms, to_pixel) -> list[np.ndarray]:
+    """The rings of (multi)polygons as ``cv2.fillPoly`` contours with 4 fractional bits (``shift=4``).
+
+    ``to_pixel`` maps ``(P, 2)`` coordinates to pixel coordinates (pixel centres at integers).
+    Exterior and interior rings are all returned, so OpenCV's even-odd fill honours the holes.
+    """
+    geoms = [g for g in geoms if g is not None and not g.is_empty]
+    if not geoms:
+        return []
+    parts = shapely.get_parts(np.array(geoms, dtype=object))
+    rings = shapely.get_rings(parts[shapely.get_type_id(parts) == 3])  # polygons only
+    if rings.size == 0:
+        return []
+    pix = np.round(to_pixel(shapely.get_coordinates(rings)) * 16).astype(np.int32)
+    return np.split(pix, np.cumsum(shapely.get_num_coordinates(rings))[:-1])
+
+
 class _Clipmap:
     """Ground colour and semantic class textures around a centre, at one resolution."""
 
@@ -130,17 +147,9 @@ class _Clipmap:
 
     def _fill(self, colour, label, geoms, rgb, cls, line) -> None:
         """Fill polygons (holes honoured: OpenCV fills rings even-odd) into the colour and label images."""
-        geoms = [g for g in geoms if not g.is_empty]
-        if not geoms:
+        contours = polygon_contours(geoms, lambda xy: (xy - (self.x0, self.y0)) / self.res - 0.5)
+        if not contours:
             return
-        parts = shapely.get_parts(np.array(geoms, dtype=object))
-        rings = shapely.get_rings(parts[shapely.get_type_id(parts) == 3])  # polygons only
-        if rings.size == 0:
-            return
-        coords = shapely.get_coordinates(rings)
-        pix = np.round(((coords - (self.x0, self.y0)) / self.res - 0.5) * 16).astype(np.int32)  # 4 fractional bits
-        splits = np.cumsum(shapely.get_num_coordinates(rings))[:-1]
-        contours = np.split(pix, splits)
         cv2.fillPoly(colour, contours, rgb, lineType=line, shift=4)
         if label is not None:
             cv2.fillPoly(label, contours, int(cls), lineType=cv2.LINE_8, shift=4)
