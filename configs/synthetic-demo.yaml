@@ -21,11 +21,12 @@ loss:
 model:
   aml: {start_epoch: 2}
 train:
-  epochs: 9
+  epochs: 10
   batch_size: 4
   lr: 0.001
-  milestones: [8]  # one decay for the last epoch: the short run is still improving fast
+  milestones: [9]  # one decay for the last epoch: the short run is still improving fast
   samples_per_epoch: 240
   val_samples: 16  # the per-epoch curve; the final evaluation uses all 80 held-out samples
   num_workers: 1
   log_every_n_steps: 10
+  keep_checkpoints: last  # 220 MB each (the GV MLPs); a per-epoch set would be 2 GB per demo

@@ -26,7 +26,8 @@ def _csv(run):
 
 
 def test_train_writes_checkpoints_logs_and_config(trained_run):
-    assert (trained_run / "checkpoints" / "last.ckpt").is_file()
+    names = sorted(p.name for p in (trained_run / "checkpoints").iterdir())
+    assert names == ["epoch000.ckpt", "epoch001.ckpt", "last.ckpt"]  # train.keep_checkpoints: all
     assert (trained_run / "config.yaml").is_file() and (trained_run / "tensorboard").is_dir()
     ckpt = torch.load(trained_run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
     payload = ckpt[CHECKPOINT_KEY]
@@ -143,9 +144,10 @@ def test_viz_prediction_panel(trained_run, tmp_path, capsys):
 
 
 def test_resume_continues_at_the_next_epoch(tiny_overrides, tmp_path):
-    cfg = load_config("tiny-cpu", tiny_overrides + ["train.epochs=1"])
+    cfg = load_config("tiny-cpu", tiny_overrides + ["train.epochs=1", "train.keep_checkpoints=last"])
     first, _ = train(cfg, tmp_path, enable_progress_bar=False)
     assert first.current_epoch == 1
+    assert [p.name for p in (tmp_path / "checkpoints").iterdir()] == ["last.ckpt"]
     cfg2 = load_config("tiny-cpu", tiny_overrides + ["train.epochs=2"])
     second, _ = train(cfg2, tmp_path, resume=str(tmp_path / "checkpoints" / "last.ckpt"), enable_progress_bar=False)
     assert second.current_epoch == 2

@@ -61,6 +61,8 @@ def time_model(
     """Median forward latency (eval, no grad) and training-step time (forward, losses, backward, Adam)."""
     dev = torch.device(device)
     model = build_model(cfg).to(dev)
+    if cfg.train.channels_last:  # the engine's layout (BiMapperTask)
+        model.to(memory_format=torch.channels_last)
     batch = to_device(random_batch(cfg, batch_size), dev)
     sync = torch.cuda.synchronize if dev.type == "cuda" else (lambda: None)
     amp = torch.autocast(dev.type, dtype=torch.bfloat16, enabled=dev.type == "cuda")
@@ -73,7 +75,7 @@ def time_model(
     result = {"forward_s": statistics.median(_median_seconds(forward, repeats, warmup, sync))}
     if train:
         model.train()
-        opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+        opt = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)  # as the engine
 
         def step() -> None:
             opt.zero_grad(set_to_none=True)

@@ -48,6 +48,8 @@ class BiMapperTask(L.LightningModule):
         super().__init__()
         self.cfg = cfg
         self.model = build_model(cfg)
+        if cfg.train.channels_last:
+            self.model.to(memory_format=torch.channels_last)
         self.classes = get_class_set(cfg.data.classes)
         self.grid = cfg.grid.build()
         self._val: BEVMetrics | None = None
@@ -97,7 +99,10 @@ class BiMapperTask(L.LightningModule):
 
     def configure_optimizers(self):
         t = self.cfg.train
-        opt = torch.optim.Adam(self.model.parameters(), lr=t.lr, weight_decay=t.weight_decay)
+        # fused Adam: one kernel over all parameters (~3x faster step on the CPU); Lightning cannot clip
+        # gradients of a fused optimiser under fp16 loss scaling, so fp16 keeps the per-tensor loop
+        fused = t.precision not in ("16-mixed", "16")
+        opt = torch.optim.Adam(self.model.parameters(), lr=t.lr, weight_decay=t.weight_decay, fused=fused)
         sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=list(t.milestones), gamma=t.gamma)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
 

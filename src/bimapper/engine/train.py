@@ -48,7 +48,7 @@ def make_trainer(cfg: Config, run_dir: Path, **overrides) -> L.Trainer:
             ModelCheckpoint(
                 dirpath=str(run_dir / "checkpoints"),
                 save_last=True,
-                save_top_k=-1,
+                save_top_k=-1 if t.keep_checkpoints == "all" else 0,
                 filename="epoch{epoch:03d}",
                 auto_insert_metric_name=False,
             ),
