@@ -11,7 +11,7 @@ data:
     version: v1.0-mini
     splits: {train: mini_train, val: mini_val, test: mini_val}
 gt:
-  line_width: 2  # 0.62 m at 0.3125 m, the closest to the paper's 0.75 m
+  line_width: 2  # 0.75 m at the tiny preset's 0.375 m, the paper's width in metres
 train:
   epochs: 2
   batch_size: 2

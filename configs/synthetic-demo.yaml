@@ -12,11 +12,12 @@ data:
     scenes: {train: 24, val: 4, test: 4}
     frames: 20
 gt:
-  line_width: 2  # 2 px at 0.3125 m = 0.62 m nominal, the closest to the paper's 0.75 m (5 px at 0.15 m)
+  line_width: 2  # 2 px at 0.375 m = 0.75 m, the paper's line width in metres (5 px at 0.15 m)
 loss:
-  # not the paper's loss (2.13 on every channel): in the 14-minute budget the crossings (1.2% of the
-  # BEV pixels) are never predicted with it (IoU 0.0, also with 6.0 on ped_crossing); a lighter
-  # background and a heavy crossing weight make them learnable (docs/PERFORMANCE.md)
+  # not the paper's loss (2.13 on every channel): in the 15-minute budget the crossings (1.2% of the
+  # BEV pixels) were never predicted with it (IoU 0.0, also with 6.0 on ped_crossing; measured on
+  # the earlier 0.3125 m grid); a lighter background and a heavy crossing weight make them
+  # learnable (docs/PERFORMANCE.md)
   bev_class_pos_weight: {background: 1.0, ped_crossing: 20.0}
 model:
   aml: {start_epoch: 2}

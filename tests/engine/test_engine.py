@@ -32,7 +32,7 @@ def test_train_writes_checkpoints_logs_and_config(trained_run):
     ckpt = torch.load(trained_run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=False)
     payload = ckpt[CHECKPOINT_KEY]
     assert payload["classes"] == ["background", "divider", "ped_crossing", "boundary"]
-    assert payload["grid"]["xbound"] == [-30.0, 30.0, 0.3125] and len(payload["rig"]["cameras"]) == 6
+    assert payload["grid"]["xbound"] == [-30.0, 30.0, 0.375] and len(payload["rig"]["cameras"]) == 6
     assert payload["config"]["model"]["aml"]["start_epoch"] == 1 and ckpt["epoch"] == 1
     rows = _csv(trained_run)
     # the AML schedule: GV teaches LV only from epoch 1
@@ -46,7 +46,7 @@ def test_eval_writes_metrics(trained_run, tmp_path, capsys):
     assert main(["eval", "--checkpoint", str(trained_run / "checkpoints" / "last.ckpt"), "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["samples"] == 2 and m["split"] == "val" and len(m["iou"]) == 4 and len(m["cd"]) == 4
-    assert m["line_width_m"] == 2 * 0.3125
+    assert m["line_width_m"] == 2 * 0.375
     assert "divider IoU | CD_p | CD_L | CD" in (out / "metrics.md").read_text()
 
 
@@ -99,9 +99,9 @@ def test_predict_on_user_images_and_calibration(trained_run, tiny_overrides, tmp
         )
         == 0
     )
-    assert np.load(out / "bev_index.npy").shape == (96, 192)
-    assert np.load(out / "bev_probs.npy").shape == (4, 96, 192)
-    assert cv2.imread(str(out / "bev.png")).shape == (96, 192, 3)
+    assert np.load(out / "bev_index.npy").shape == (80, 160)
+    assert np.load(out / "bev_probs.npy").shape == (4, 80, 160)
+    assert cv2.imread(str(out / "bev.png")).shape == (80, 160, 3)
     calib["cameras"] = calib["cameras"][:4]
     (tmp_path / "four.json").write_text(json.dumps(calib))
     assert (

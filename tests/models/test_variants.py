@@ -45,7 +45,7 @@ def test_aml_off_removes_heads():
 def test_asl_teacher_output_is_a_probability():
     _, out = _run("model.aml.lv_teacher=asl")
     p = out["lv_asl_fg_prob"]
-    assert p.shape == (1, 1, 48, 96) and p.min() >= 0 and p.max() <= 1
+    assert p.shape == (1, 1, 40, 80) and p.min() >= 0 and p.max() <= 1
 
 
 def test_fusion_concat_and_weights_change_the_output():
@@ -55,7 +55,7 @@ def test_fusion_concat_and_weights_change_the_output():
     _, out_lv0 = _run("model.fusion.lv_weight=0.0")
     assert not torch.equal(out_sum["bev_logits"], out_lv0["bev_logits"])
     model, out = _run("model.fusion.mode=concat")
-    assert model.merge[0].in_channels == 64 and out["bev_logits"].shape == (1, 4, 96, 192)
+    assert model.merge[0].in_channels == 64 and out["bev_logits"].shape == (1, 4, 80, 160)
 
 
 def test_reference_switches_build():

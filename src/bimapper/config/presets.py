@@ -12,15 +12,16 @@ PRESETS: Registry[dict] = Registry("config preset")
 # The paper / nuScenes configuration is the schema's defaults.
 PRESETS.register("paper", {"name": "paper"})
 
-# A tiny CPU model: 6 cameras at 64 x 192, IPM 64 x 192, C = 32, BEV 96 x 192 over 60 x 30 m
-# (0.3125 m), so the GV grid is 24 x 48 and the camera-plane feature maps 16 x 48. The decoder
+# A tiny CPU model: 6 cameras at 64 x 192, IPM 64 x 192, C = 32, BEV 80 x 160 over 60 x 30 m
+# (0.375 m, so a 2 px line is the paper's 0.75 m exactly), so the GV grid is 20 x 40 and the
+# camera-plane feature maps 16 x 48. The decoder
 # widths are scaled with C (the paper decoder's 256 / 128 up path dominates CPU time otherwise).
 PRESETS.register(
     "tiny-cpu",
     {
         "name": "tiny-cpu",
         "data": {"image_size_hw": [64, 192]},
-        "grid": {"xbound": [-30.0, 30.0, 0.3125], "ybound": [-15.0, 15.0, 0.3125]},
+        "grid": {"xbound": [-30.0, 30.0, 0.375], "ybound": [-15.0, 15.0, 0.375]},
         "camplane": {"ipm_shape": [64, 192], "asl_shape": [16, 48]},
         "model": {"channels": 32, "decoder": {"widths": [32, 64, 128], "up_channels": [64, 32]}},
     },
