@@ -30,4 +30,4 @@ train:
   val_samples: 16  # the per-epoch curve; the final evaluation uses all 80 held-out samples
   num_workers: 1
   log_every_n_steps: 10
-  keep_checkpoints: last  # 220 MB each (the GV MLPs); a per-epoch set would be 2 GB per demo
+  keep_checkpoints: last  # 155 MB each (mostly the GV MLPs and their Adam state): 1.5 GB for all ten

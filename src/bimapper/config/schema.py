@@ -273,7 +273,7 @@ class TrainConfig:
     num_nodes: int = 1
     precision: str = "auto"  # auto: bf16-mixed on GPU, 32-true on CPU
     log_every_n_steps: int = 10
-    channels_last: bool = True  # NHWC conv layout: ~20% faster training steps on this CPU (oneDNN), TF32/bf16 on GPU
+    channels_last: bool = True  # NHWC layout for the convolutions (oneDNN on CPU, tensor cores on GPU)
     keep_checkpoints: str = "all"  # all: one per epoch + last.ckpt; last: only last.ckpt
 
     def validate(self, key: str) -> None:
