@@ -13,6 +13,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from bimapper.config import Config
 from bimapper.data.batch import to_device
 from bimapper.data.random_batch import random_batch
+from bimapper.engine.module import build_train_model, make_optimizer
 from bimapper.losses import compute_losses
 from bimapper.models import build_model
 
@@ -60,9 +61,7 @@ def time_model(
 ) -> dict[str, float]:
     """Median forward latency (eval, no grad) and training-step time (forward, losses, backward, Adam)."""
     dev = torch.device(device)
-    model = build_model(cfg).to(dev)
-    if cfg.train.channels_last:  # the engine's layout (BiMapperTask)
-        model.to(memory_format=torch.channels_last)
+    model = build_train_model(cfg).to(dev)
     batch = to_device(random_batch(cfg, batch_size), dev)
     sync = torch.cuda.synchronize if dev.type == "cuda" else (lambda: None)
     amp = torch.autocast(dev.type, dtype=torch.bfloat16, enabled=dev.type == "cuda")
@@ -75,7 +74,7 @@ def time_model(
     result = {"forward_s": statistics.median(_median_seconds(forward, repeats, warmup, sync))}
     if train:
         model.train()
-        opt = torch.optim.Adam(model.parameters(), lr=1e-3, fused=True)  # as the engine
+        opt = make_optimizer(model, cfg)
 
         def step() -> None:
             opt.zero_grad(set_to_none=True)

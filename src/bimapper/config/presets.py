@@ -14,8 +14,8 @@ PRESETS.register("paper", {"name": "paper"})
 
 # A tiny CPU model: 6 cameras at 64 x 192, IPM 64 x 192, C = 32, BEV 80 x 160 over 60 x 30 m
 # (0.375 m, so a 2 px line is the paper's 0.75 m exactly), so the GV grid is 20 x 40 and the
-# camera-plane feature maps 16 x 48. The decoder
-# widths are scaled with C (the paper decoder's 256 / 128 up path dominates CPU time otherwise).
+# camera-plane feature maps 16 x 48. The decoder widths are scaled with C (the paper decoder's
+# 256 / 128 up path dominates CPU time otherwise).
 PRESETS.register(
     "tiny-cpu",
     {

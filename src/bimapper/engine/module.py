@@ -17,9 +17,28 @@ from bimapper.metrics import BEVMetrics, IoUAccumulator
 from bimapper.models import build_model
 from bimapper.rigs import load_rig
 
-__all__ = ["BiMapperTask", "CHECKPOINT_KEY"]
+__all__ = ["BiMapperTask", "CHECKPOINT_KEY", "build_train_model", "make_optimizer"]
 
 CHECKPOINT_KEY = "bimapper"
+
+
+def build_train_model(cfg: Config) -> torch.nn.Module:
+    """The model of ``cfg`` in the engine's memory layout (``train.channels_last``), on the CPU."""
+    model = build_model(cfg)
+    if cfg.train.channels_last:
+        model.to(memory_format=torch.channels_last)
+    return model
+
+
+def make_optimizer(model: torch.nn.Module, cfg: Config) -> torch.optim.Adam:
+    """Adam with ``train.lr`` / ``train.weight_decay``.
+
+    Fused (one kernel over all parameters, ~3x faster step on the CPU) except under fp16 loss
+    scaling, where Lightning cannot clip a fused optimiser's gradients.
+    """
+    t = cfg.train
+    fused = t.precision not in ("16-mixed", "16")
+    return torch.optim.Adam(model.parameters(), lr=t.lr, weight_decay=t.weight_decay, fused=fused)
 
 
 def _rng_state() -> dict[str, Any]:
@@ -47,9 +66,7 @@ class BiMapperTask(L.LightningModule):
     def __init__(self, cfg: Config) -> None:
         super().__init__()
         self.cfg = cfg
-        self.model = build_model(cfg)
-        if cfg.train.channels_last:
-            self.model.to(memory_format=torch.channels_last)
+        self.model = build_train_model(cfg)
         self.classes = get_class_set(cfg.data.classes)
         self.grid = cfg.grid.build()
         self._val: BEVMetrics | None = None
@@ -99,10 +116,7 @@ class BiMapperTask(L.LightningModule):
 
     def configure_optimizers(self):
         t = self.cfg.train
-        # fused Adam: one kernel over all parameters (~3x faster step on the CPU); Lightning cannot clip
-        # gradients of a fused optimiser under fp16 loss scaling, so fp16 keeps the per-tensor loop
-        fused = t.precision not in ("16-mixed", "16")
-        opt = torch.optim.Adam(self.model.parameters(), lr=t.lr, weight_decay=t.weight_decay, fused=fused)
+        opt = make_optimizer(self.model, self.cfg)
         sched = torch.optim.lr_scheduler.MultiStepLR(opt, milestones=list(t.milestones), gamma=t.gamma)
         return {"optimizer": opt, "lr_scheduler": {"scheduler": sched, "interval": "epoch"}}
 
