@@ -80,13 +80,18 @@ def test_size_rules_and_switch_errors_name_the_key(overrides, message):
         build_model(load_config(TINY, overrides))
 
 
-def test_pretrained_from_a_local_file(tmp_path):
-    reference = timm.create_model("efficientnet_b0")
-    path = tmp_path / "effb0.pth"
+@pytest.mark.parametrize("trunk", ["efficientnet_b0", "regnetx_004"])  # the paper's and the tiny preset's
+def test_pretrained_from_a_local_file(tmp_path, trunk):
+    reference = timm.create_model(trunk)
+    path = tmp_path / f"{trunk}.pth"
     torch.save(reference.state_dict(), path)
-    model = build_model(load_config(TINY, ["model.encoder.pretrained=true", f"model.encoder.weights_path={path}"]))
+    sets = [f"model.encoder.name={trunk}", "model.encoder.pretrained=true", f"model.encoder.weights_path={path}"]
+    model = build_model(load_config(TINY, sets))
+    expected = reference.state_dict()
     for stream in (model.gv, model.lv):
-        assert torch.equal(stream.encoder.trunk.conv_stem.weight, reference.conv_stem.weight)
+        loaded = stream.encoder.trunk.state_dict()
+        assert len(loaded) > 20 and set(loaded) <= set(expected)
+        assert all(torch.equal(loaded[k], expected[k]) for k in loaded)
 
 
 def test_pretrained_unavailable_is_a_clear_error(tmp_path, monkeypatch):
