@@ -30,4 +30,4 @@ train:
   val_samples: 16  # the per-epoch curve; the final evaluation uses all 80 held-out samples
   num_workers: 1
   log_every_n_steps: 10
-  keep_checkpoints: last  # 155 MB each (mostly the GV MLPs and their Adam state): 1.5 GB for all ten
+  keep_checkpoints: last  # 184 MB each (15.3 M weights and their Adam state): 1.8 GB for all ten

@@ -82,3 +82,16 @@ def test_bench_model_reports_parameters_macs_and_times(capsys, tmp_path):
 
     figures = json.loads(out.read_text())
     assert figures["total_parameters"] > 1e6 and figures["macs"] > 1e9 and figures["forward_s"] > 0
+
+
+def test_bench_trunk_times_each_named_trunk(capsys, tmp_path):
+    out = tmp_path / "trunks.json"
+    args = ["bench", "trunk", "--config", "tiny-cpu", "--trunks", "regnetx_002,resnet10t", "--repeats", "1"]
+    assert main([*args, "--warmup", "0", "--json", str(out)]) == 0
+    assert "regnetx_002" in capsys.readouterr().out
+    import json
+
+    rows = json.loads(out.read_text())["trunks"]
+    assert [r["trunk"] for r in rows] == ["regnetx_002", "resnet10t"]
+    assert 2.0e6 < rows[0]["parameters"] < 2.6e6 and 4.5e6 < rows[1]["parameters"] < 5.2e6  # timm's counts
+    assert all(r["step_s"] > 0 for r in rows)

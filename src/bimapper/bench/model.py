@@ -5,6 +5,8 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Callable
+from dataclasses import replace
+from functools import partial
 
 import torch
 from torch import nn
@@ -16,8 +18,10 @@ from bimapper.data.random_batch import random_batch
 from bimapper.engine.module import build_train_model, make_optimizer
 from bimapper.losses import compute_losses
 from bimapper.models import build_model
+from bimapper.models.encoder import ImageEncoder
+from bimapper.rigs import load_rig
 
-__all__ = ["parameter_table", "count_macs", "time_model", "model_report"]
+__all__ = ["parameter_table", "count_macs", "time_model", "time_trunks", "model_report"]
 
 
 def parameter_table(model: nn.Module, depth: int = 2) -> list[tuple[str, int]]:
@@ -85,6 +89,41 @@ def time_model(
 
         result["train_step_s"] = statistics.median(_median_seconds(step, repeats, warmup, sync))
     return result
+
+
+def time_trunks(
+    cfg: Config, names: list[str], batch_size: int = 1, repeats: int = 5, warmup: int = 2
+) -> list[dict[str, float | str]]:
+    """Forward + backward of each bare timm trunk over one step's images, measured alternately.
+
+    The images are ``(batch_size x cameras, 3, H, W)`` at ``cfg.data.image_size_hw``, channels-last
+    as in training; all four trunk levels (strides 4-32) enter the backward pass. Returns per trunk
+    its parameter count and the median seconds.
+    """
+    cameras = len(load_rig(cfg.data.rig).cameras)
+    x = torch.randn(batch_size * cameras, 3, *cfg.data.image_size_hw).to(memory_format=torch.channels_last)
+    trunks = {}
+    for name in names:
+        trunk = ImageEncoder(replace(cfg.model.encoder, name=name, pretrained=False), channels=8).trunk
+        trunks[name] = trunk.to(memory_format=torch.channels_last).train()
+
+    def step(trunk: nn.Module) -> None:
+        sum(level.mean() for level in trunk(x)).backward()
+
+    times: dict[str, list[float]] = {name: [] for name in names}
+    for name in names:
+        _median_seconds(partial(step, trunks[name]), 0, warmup, lambda: None)
+    for _ in range(repeats):  # round robin, so a slow minute of the machine hits every trunk alike
+        for name in names:
+            times[name] += _median_seconds(partial(step, trunks[name]), 1, 0, lambda: None)
+    return [
+        {
+            "trunk": name,
+            "parameters": sum(p.numel() for p in trunks[name].parameters()),
+            "step_s": statistics.median(times[name]),
+        }
+        for name in names
+    ]
 
 
 def model_report(cfg: Config) -> dict:

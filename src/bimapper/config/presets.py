@@ -17,8 +17,9 @@ PRESETS.register("paper", {"name": "paper"})
 # camera-plane feature maps 16 x 48. The decoder widths are scaled with C (the paper decoder's
 # 256 / 128 up path dominates CPU time otherwise). Both streams' trunks are RegNetX-400MF (timm
 # regnetx_004) instead of the paper's EfficientNet-B0: on 2 CPU cores its forward + backward over
-# 24 images of 64 x 192 is 2.4x faster (depthwise convolutions and SiLU train slowly on the CPU),
-# and the demo trains in two thirds of the time to a similar held-out mIoU (docs/PERFORMANCE.md).
+# 24 images of 64 x 192 is 2.2x faster (depthwise convolutions and SiLU train slowly on the CPU),
+# and the demo's whole training step is about 1.6x faster, to a similar held-out mIoU
+# (docs/PERFORMANCE.md).
 PRESETS.register(
     "tiny-cpu",
     {

@@ -14,7 +14,7 @@ from bimapper.cli.commands.common import add_config_arguments, config_from_args
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["model", "synthetic", "gt", "loader"], help="what to benchmark")
+    parser.add_argument("what", choices=["model", "trunk", "synthetic", "gt", "loader"], help="what to benchmark")
     add_config_arguments(parser)
     parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
     parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
@@ -24,12 +24,17 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-train", action="store_true", help="time the forward only")
     parser.add_argument("--workers", type=int, default=2, help="'loader': DataLoader worker processes (default 2)")
     parser.add_argument("--split", default="train", help="'loader': the split to read (default train)")
+    parser.add_argument(
+        "--trunks",
+        default="efficientnet_b0,regnetx_004,regnetx_002",
+        help="'trunk': comma-separated timm trunk names, timed alternately (default %(default)s)",
+    )
     parser.add_argument("--json", help="also write the figures to this JSON file")
 
 
 @command(
     "bench",
-    "Benchmark a config's model (parameters, MACs, latency), synthetic rendering, ground truth or data loading",
+    "Benchmark a model (parameters, MACs, latency), image trunks, synthetic rendering, ground truth or loading",
     _arguments,
 )
 def run(args: argparse.Namespace) -> int:
@@ -41,6 +46,8 @@ def run(args: argparse.Namespace) -> int:
         return _gt(cfg, args)
     if args.what == "loader":
         return _loader(cfg, args)
+    if args.what == "trunk":
+        return _trunk(cfg, args)
     report = model_report(cfg)
     print(
         f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
@@ -67,6 +74,22 @@ def run(args: argparse.Namespace) -> int:
             "macs": report["macs"]["total"],
         },
     )
+    return 0
+
+
+def _trunk(cfg, args: argparse.Namespace) -> int:
+    from bimapper.bench import time_trunks
+
+    names = [n.strip() for n in args.trunks.split(",") if n.strip()]
+    rows = time_trunks(cfg, names, max(args.batch_size, 1), args.repeats, args.warmup)
+    h, w = cfg.data.image_size_hw
+    print(
+        f"bare timm trunks, forward + backward of batch {max(args.batch_size, 1)} x the rig's cameras at {h} x {w}, "
+        f"channels-last, {args.threads} threads (median of {args.repeats}, timed alternately):"
+    )
+    for row in rows:
+        print(f"{row['trunk']:<28}{row['parameters'] / 1e6:>9.2f}M{row['step_s'] * 1e3:>10.1f} ms")
+    _write_json(args, cfg, {"threads": args.threads, "trunks": rows})
     return 0
 
 

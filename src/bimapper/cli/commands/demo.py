@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         f"({cfg.data.synthetic.scenes['train']} scenes x {cfg.data.synthetic.frames} frames) and "
         f"{cfg.data.synthetic.towns['val']} held-out val towns; {cfg.train.epochs} epochs of "
         f"{cfg.train.samples_per_epoch} samples, batch {cfg.train.batch_size}, model {cfg.model.name} "
-        f"(C = {cfg.model.channels}, images {cfg.data.image_size_hw}).",
+        f"(C = {cfg.model.channels}, {cfg.model.encoder.name} trunks, images {cfg.data.image_size_hw}).",
         "",
         "Timings (s): " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()),
         "",
