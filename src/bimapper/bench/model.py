@@ -6,7 +6,6 @@ import statistics
 import time
 from collections.abc import Callable
 from dataclasses import replace
-from functools import partial
 
 import torch
 from torch import nn
@@ -18,7 +17,7 @@ from bimapper.data.random_batch import random_batch
 from bimapper.engine.module import build_train_model, make_optimizer
 from bimapper.losses import compute_losses
 from bimapper.models import build_model
-from bimapper.models.encoder import ImageEncoder
+from bimapper.models.encoder import create_trunk
 from bimapper.rigs import load_rig
 
 __all__ = ["parameter_table", "count_macs", "time_model", "time_trunks", "model_report"]
@@ -100,22 +99,27 @@ def time_trunks(
     as in training; all four trunk levels (strides 4-32) enter the backward pass. Returns per trunk
     its parameter count and the median seconds.
     """
-    cameras = len(load_rig(cfg.data.rig).cameras)
-    x = torch.randn(batch_size * cameras, 3, *cfg.data.image_size_hw).to(memory_format=torch.channels_last)
-    trunks = {}
-    for name in names:
-        trunk = ImageEncoder(replace(cfg.model.encoder, name=name, pretrained=False), channels=8).trunk
-        trunks[name] = trunk.to(memory_format=torch.channels_last).train()
+    x = torch.randn(batch_size * len(load_rig(cfg.data.rig)), 3, *cfg.data.image_size_hw)
+    x = x.to(memory_format=torch.channels_last)
+    trunks = {
+        name: create_trunk(replace(cfg.model.encoder, name=name, pretrained=False))
+        .to(memory_format=torch.channels_last)
+        .train()
+        for name in names
+    }
 
-    def step(trunk: nn.Module) -> None:
+    def step(trunk: nn.Module) -> float:
+        start = time.perf_counter()
         sum(level.mean() for level in trunk(x)).backward()
+        return time.perf_counter() - start
 
-    times: dict[str, list[float]] = {name: [] for name in names}
     for name in names:
-        _median_seconds(partial(step, trunks[name]), 0, warmup, lambda: None)
+        for _ in range(warmup):
+            step(trunks[name])
+    times: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(repeats):  # round robin, so a slow minute of the machine hits every trunk alike
         for name in names:
-            times[name] += _median_seconds(partial(step, trunks[name]), 1, 0, lambda: None)
+            times[name].append(step(trunks[name]))
     return [
         {
             "trunk": name,

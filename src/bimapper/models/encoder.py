@@ -19,7 +19,7 @@ from torch import nn
 from bimapper.config import EncoderConfig
 from bimapper.errors import ConfigError
 
-__all__ = ["ImageEncoder", "ConvBNReLU", "normalise_images", "WeightsUnavailableError"]
+__all__ = ["ImageEncoder", "ConvBNReLU", "create_trunk", "normalise_images", "WeightsUnavailableError"]
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -60,7 +60,8 @@ class _TopDown(nn.Module):
         return self.convs(torch.cat([up, fine], dim=1))
 
 
-def _create_trunk(cfg: EncoderConfig) -> nn.Module:
+def create_trunk(cfg: EncoderConfig) -> nn.Module:
+    """The timm trunk of ``cfg`` (``features_only``, strides 4, 8, 16, 32), with its weights when ``pretrained``."""
     indices = (1, 2, 3, 4)  # strides 4, 8, 16, 32
     if not cfg.pretrained:
         return timm.create_model(cfg.name, pretrained=False, features_only=True, out_indices=indices)
@@ -97,7 +98,7 @@ class ImageEncoder(nn.Module):
 
     def __init__(self, cfg: EncoderConfig, channels: int, multiscale: bool = False) -> None:
         super().__init__()
-        self.trunk = _create_trunk(cfg)
+        self.trunk = create_trunk(cfg)
         c4, c8, c16, c32 = self.trunk.feature_info.channels()
         self.fuse16 = _TopDown(c32, c16, channels)
         self.fuse8 = _TopDown(channels, c8, channels) if multiscale else None

@@ -81,10 +81,11 @@ def _trunk(cfg, args: argparse.Namespace) -> int:
     from bimapper.bench import time_trunks
 
     names = [n.strip() for n in args.trunks.split(",") if n.strip()]
-    rows = time_trunks(cfg, names, max(args.batch_size, 1), args.repeats, args.warmup)
+    batch = max(args.batch_size, 1)
+    rows = time_trunks(cfg, names, batch, args.repeats, args.warmup)
     h, w = cfg.data.image_size_hw
     print(
-        f"bare timm trunks, forward + backward of batch {max(args.batch_size, 1)} x the rig's cameras at {h} x {w}, "
+        f"bare timm trunks, forward + backward of batch {batch} x the rig's cameras at {h} x {w}, "
         f"channels-last, {args.threads} threads (median of {args.repeats}, timed alternately):"
     )
     for row in rows:
