@@ -199,4 +199,4 @@ def test_viz_gt_draws_a_cam2bev_sample(export, tmp_path, capsys):
 
 def test_prepare_gt_says_cam2bev_has_its_own_labels(export, tmp_path, capsys):
     assert main(["prepare-gt", "--config", "cam2bev-tiny", "--set", f"data.root={export}", "--out", str(tmp_path)]) != 0
-    assert "Cam2BEV brings its own BEV labels" in capsys.readouterr().err
+    assert "data.dataset: 'cam2bev' brings its own BEV labels" in capsys.readouterr().err

@@ -16,7 +16,7 @@ from bimapper.config import load_config
 from bimapper.data.batch import collate
 from bimapper.engine import make_dataset, train
 from bimapper.engine.module import CHECKPOINT_KEY
-from bimapper.losses import compute_losses
+from bimapper.losses import BiMapperLoss
 from bimapper.metrics import IoUAccumulator
 from bimapper.models import build_model
 
@@ -170,12 +170,12 @@ def test_overfit_one_batch(tiny_overrides):
     cfg = load_config("tiny-cpu", tiny_overrides)
     batch = collate([make_dataset(cfg, "train")[0]])
     model = build_model(cfg)
-    opt = torch.optim.Adam(model.parameters(), lr=2e-3)
+    opt, loss_fn = torch.optim.Adam(model.parameters(), lr=2e-3), BiMapperLoss(cfg)
     best = 0.0
     for step in range(1, 401):
         model.train()
         opt.zero_grad()
-        compute_losses(model(batch), batch, epoch=5, cfg=cfg)["loss"].backward()
+        loss_fn(model(batch), batch, 5)["loss"].backward()
         opt.step()
         if step % 50 == 0:
             model.eval()

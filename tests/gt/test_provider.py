@@ -6,14 +6,14 @@ from bimapper.config import load_config
 from bimapper.data import collate, validate
 from bimapper.errors import ConfigError
 from bimapper.gt.provider import GTProvider, WithGT
-from bimapper.synthetic.dataset import SyntheticDataset
+from bimapper.synthetic.dataset import SyntheticDataset, synthetic_map
 
 SMALL = ["data.synthetic.scenes={train: 2, val: 1}", "data.synthetic.frames=2", "data.synthetic.towns={train: 1}"]
 
 
 def test_targets_attach_in_the_batch_schema():
     cfg = load_config(None, SMALL)
-    ds = WithGT(SyntheticDataset(cfg, "train"), GTProvider(cfg))
+    ds = WithGT(SyntheticDataset(cfg, "train"), GTProvider(cfg, synthetic_map))
     batch = collate([ds[0], ds[1]])
     sizes = validate(batch)
     assert (sizes["C"], sizes["Y"], sizes["X"], sizes["Xc"], sizes["Zc"]) == (4, 200, 400, 32, 88)
@@ -26,7 +26,7 @@ def test_cache_round_trip_and_key(tmp_path, capsys):
     from bimapper.cli import main
 
     cfg = load_config(None, SMALL + [f"gt.cache={tmp_path}"])
-    provider = GTProvider(cfg)
+    provider = GTProvider(cfg, synthetic_map)
     sample = SyntheticDataset(cfg, "train").sample_geometry(1)
     assert (
         main(["prepare-gt", "--split", "train", "--out", str(tmp_path)] + sum([["--set", o] for o in SMALL], [])) == 0
@@ -34,7 +34,7 @@ def test_cache_round_trip_and_key(tmp_path, capsys):
     assert "ground truth of 4 samples computed, 0 already cached" in capsys.readouterr().out
     assert provider.path(provider.key(sample)).is_file()
     cached = provider.targets(sample)
-    fresh = GTProvider(load_config(None, SMALL)).compute(sample)
+    fresh = GTProvider(load_config(None, SMALL), synthetic_map).compute(sample)
     assert np.array_equal(cached["bev_index"], fresh["bev_index"])
     assert np.array_equal(cached["instances"], fresh["instances"])
     assert np.allclose(cached["camplane"], fresh["camplane"], atol=1e-3)  # stored as float16
@@ -43,10 +43,19 @@ def test_cache_round_trip_and_key(tmp_path, capsys):
         main(["prepare-gt", "--split", "train", "--out", str(tmp_path)] + sum([["--set", o] for o in SMALL], [])) == 0
     )
     assert "0 samples computed, 4 already cached" in capsys.readouterr().out
-    other = GTProvider(load_config(None, SMALL + [f"gt.cache={tmp_path}", "gt.line_width=3"]))
+    other = GTProvider(load_config(None, SMALL + [f"gt.cache={tmp_path}", "gt.line_width=3"]), synthetic_map)
     assert other.key(sample) != provider.key(sample)
 
 
 def test_cam2bev_classes_are_refused():
-    with pytest.raises(ConfigError, match="data.classes: map ground truth produces the nuscenes-map classes"):
-        GTProvider(load_config(None, ["data.classes=cam2bev"]))
+    with pytest.raises(ConfigError, match="data.classes: map ground truth draws the HDMapNet classes"):
+        GTProvider(load_config(None, ["data.classes=cam2bev"]), synthetic_map)
+
+
+def test_ground_truth_wants_the_batch_schema_tensors():
+    from bimapper.errors import BatchError
+    from bimapper.synthetic.dataset import sample_geometry
+
+    cfg = load_config(None, SMALL)
+    with pytest.raises(BatchError, match="expects the sample's tensors"):
+        GTProvider(cfg, synthetic_map).compute(sample_geometry(cfg, "train", 0, 0))  # numpy arrays

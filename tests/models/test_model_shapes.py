@@ -3,9 +3,9 @@
 import pytest
 import torch
 
+from bimapper.bench.random_batch import random_batch
 from bimapper.config import load_config
-from bimapper.data.random_batch import random_batch
-from bimapper.losses import compute_losses
+from bimapper.losses import BiMapperLoss
 from bimapper.models import build_model
 
 
@@ -16,7 +16,7 @@ def paper_run():
     model = build_model(cfg)
     batch = random_batch(cfg, 1)
     out = model(batch)
-    losses = compute_losses(out, batch, epoch=5, cfg=cfg)
+    losses = BiMapperLoss(cfg)(out, batch, 5)
     losses["loss"].backward()
     return cfg, model, out, losses
 
@@ -81,10 +81,10 @@ def test_tiny_preset_shapes_and_second_step_gradients():
     assert out["camplane_logits"].shape == (2, 6, 4, 16, 48)
     assert model.gv.mlp_hw == (20, 40)
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-    compute_losses(out, batch, epoch=5, cfg=cfg)["loss"].backward()
+    BiMapperLoss(cfg)(out, batch, 5)["loss"].backward()
     opt.step()
     opt.zero_grad()
-    compute_losses(model(batch), batch, epoch=5, cfg=cfg)["loss"].backward()
+    BiMapperLoss(cfg)(model(batch), batch, 5)["loss"].backward()
     bad = [
         n
         for n, p in model.named_parameters()

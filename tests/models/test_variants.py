@@ -6,8 +6,8 @@ import pytest
 import timm
 import torch
 
+from bimapper.bench.random_batch import random_batch
 from bimapper.config import load_config
-from bimapper.data.random_batch import random_batch
 from bimapper.errors import ConfigError
 from bimapper.models import MODELS, WeightsUnavailableError, build_model
 

@@ -36,9 +36,9 @@ def test_samples_follow_the_batch_schema(cfg):
 def test_scene_drives_on_the_road_with_jittered_calibration_and_body_motion(cfg):
     ds = SyntheticDataset(cfg, "train")
     poses = np.stack([ds[i]["ego_pose"].numpy() for i in range(3)])
-    from bimapper.synthetic.dataset import _town
+    from bimapper.synthetic.dataset import cached_town
 
-    town = _town(0, "train", 0)
+    town = cached_town(0, "train", 0)
     assert all(town.road_area.contains(Point(p[0, 3], p[1, 3])) for p in poses)
     steps = np.linalg.norm(np.diff(poses[:, :2, 3], axis=0), axis=1)
     assert (steps > 2.0).all() and (steps < 6.0).all()  # 4-12 m/s at 2 Hz

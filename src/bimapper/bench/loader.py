@@ -12,8 +12,9 @@ from torch.utils.data import DataLoader
 
 from bimapper.config import Config, with_overrides
 from bimapper.data.batch import collate
-from bimapper.engine.data import base_dataset
-from bimapper.gt.provider import GTProvider, WithGT
+from bimapper.engine.datasets import gt_provider, open_dataset
+from bimapper.errors import ConfigError
+from bimapper.gt.provider import WithGT
 
 __all__ = ["time_loader"]
 
@@ -24,12 +25,16 @@ def time_loader(cfg: Config, split: str = "train", workers: int = 2, batch_size:
     cache = tempfile.mkdtemp(prefix="bimapper-bench-gt-")
     try:
         cfg = with_overrides(cfg, [f"gt.cache={cache}"])
-        ds, provider = base_dataset(cfg, split), GTProvider(cfg)
+        ds, provider = open_dataset(cfg, split), gt_provider(cfg)
+        if provider is None:
+            raise ConfigError(
+                f"data.dataset: '{cfg.data.dataset}' brings its own labels; there is no ground truth to time"
+            )
         prep = []
         for i in range(len(ds)):
             start = time.perf_counter()
             sample = ds.sample_geometry(i)
-            provider.store(provider.path(provider.key(sample)), provider.compute(sample))
+            provider.prepare(sample)
             prep.append(time.perf_counter() - start)
         loader = DataLoader(
             WithGT(ds, provider),

@@ -11,11 +11,11 @@ import torch
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
+from bimapper.bench.random_batch import random_batch
 from bimapper.config import Config
 from bimapper.data.batch import to_device
-from bimapper.data.random_batch import random_batch
 from bimapper.engine.module import build_train_model, make_optimizer
-from bimapper.losses import compute_losses
+from bimapper.losses import BiMapperLoss
 from bimapper.models import build_model
 from bimapper.models.encoder import create_trunk
 from bimapper.rigs import load_rig
@@ -77,12 +77,12 @@ def time_model(
     result = {"forward_s": statistics.median(_median_seconds(forward, repeats, warmup, sync))}
     if train:
         model.train()
-        opt = make_optimizer(model, cfg)
+        opt, loss_fn = make_optimizer(model, cfg), BiMapperLoss(cfg)
 
         def step() -> None:
             opt.zero_grad(set_to_none=True)
             with amp:
-                loss = compute_losses(model(batch), batch, epoch=cfg.model.aml.start_epoch, cfg=cfg)["loss"]
+                loss = loss_fn(model(batch), batch, cfg.model.aml.start_epoch)["loss"]
             loss.backward()
             opt.step()
 

@@ -49,8 +49,6 @@ def _pair(folders: dict[str, Path]) -> list[str]:
 class Cam2BEVDataset(Dataset):
     """Split ``split`` (train / val) of a Cam2BEV 1_FRLR folder, with its targets attached."""
 
-    provides_targets = True
-
     def __init__(self, cfg: Config, split: str) -> None:
         if cfg.data.classes not in _CLASS_SETS:
             raise ConfigError(f"data.classes: Cam2BEV labels give {' or '.join(_CLASS_SETS)}, not '{cfg.data.classes}'")
@@ -58,7 +56,8 @@ class Cam2BEVDataset(Dataset):
             raise DatasetError("data.root: set the Cam2BEV folder (holding train/ and val/)")
         self.cfg, self.split = cfg, split
         self.classes = get_class_set(cfg.data.classes)
-        self.ignore = None if "occluded" in self.classes.names else OCCLUDED
+        # a class set with an (unscored) occluded channel learns it; the others mask occluded cells out
+        self.ignore = None if self.classes.ignored else OCCLUDED
         base = Path(cfg.data.root).expanduser() / split
         if not base.is_dir():
             raise DatasetError(f"Cam2BEV split folder {base} does not exist (data.root / split '{split}')")

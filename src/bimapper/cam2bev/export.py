@@ -28,7 +28,7 @@ from bimapper.cam2bev.palette import PALETTE
 from bimapper.config import Config, with_overrides
 from bimapper.errors import BimapperError, ConfigError
 from bimapper.rigs import Rig
-from bimapper.synthetic.dataset import _town, scene_of
+from bimapper.synthetic.dataset import cached_town, scene_of
 from bimapper.synthetic.render import Renderer, polygon_contours
 
 __all__ = ["export_cam2bev", "bev_label", "occlusion_mask"]
@@ -127,7 +127,7 @@ def export_cam2bev(cfg: Config, out: str | Path, splits: tuple[str, ...] = ("tra
         for split in splits:
             for s in range(sc.scenes[split]):
                 scene = scene_of(cfg, split, s)
-                rig, town = scene.rig, _town(cfg.seed, split, scene.town_index)
+                rig, town = scene.rig, cached_town(cfg.seed, split, scene.town_index)
                 renderer = Renderer(town)
                 folders = {c: out / split / c for c in (*rig.camera_names, "bev", "bev+occlusion")}
                 for f in folders.values():

@@ -1,42 +1,20 @@
-"""The ``bimapper`` command line: a registry of subcommands and the entry point.
+"""The ``bimapper`` command line: the parser built from the command registry, and the entry point.
 
-A subcommand module registers itself with :func:`command`; later parts of the project add
-modules under ``bimapper/cli/commands/`` and list them in that package's ``__init__``.
+A subcommand module under ``bimapper/cli/commands/`` registers itself with
+:func:`bimapper.cli.registry.command` and is listed in that package's ``__init__``.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 from bimapper import __version__
+from bimapper.cli.registry import COMMANDS, Command, command
 from bimapper.errors import BimapperError
-from bimapper.registry import Registry
 
 __all__ = ["Command", "COMMANDS", "command", "build_parser", "main"]
-
-
-@dataclass(frozen=True)
-class Command:
-    name: str
-    help: str
-    add_arguments: Callable[[argparse.ArgumentParser], None]
-    run: Callable[[argparse.Namespace], int | None]
-
-
-COMMANDS: Registry[Command] = Registry("command")
-
-
-def command(name: str, help: str, arguments: Callable[[argparse.ArgumentParser], None] | None = None):
-    """Register the decorated ``run(args) -> exit code | None`` as subcommand ``name``."""
-
-    def register(run: Callable[[argparse.Namespace], int | None]):
-        COMMANDS.register(name, Command(name, help, arguments or (lambda parser: None), run))
-        return run
-
-    return register
 
 
 def build_parser() -> argparse.ArgumentParser:

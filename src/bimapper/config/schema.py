@@ -162,6 +162,7 @@ class EncoderConfig:
 class GVConfig:
     """Global-view stream: one MLP per camera, flattened 1/16 feature map -> GV grid (grid / 4)."""
 
+    kind: str = "mlp"  # a registered GV stream (bimapper.models.streams.GV_STREAMS)
     hidden: int | None = None  # hidden width; None = the GV grid's cell count (paper: 5000)
     second_relu: bool = False  # the released code's ReLU after the second layer (paper Eq. 2 has none)
 
@@ -170,6 +171,7 @@ class GVConfig:
 class LVConfig:
     """Local-view stream: IPM onto each camera's plane, encoder, per-camera U-Net, merge to ego."""
 
+    kind: str = "camplane"  # a registered LV stream (bimapper.models.streams.LV_STREAMS)
     ipm_sample_shape: tuple[int, int] | None = None  # sample IPM finer (paper: 400 x 800), then area-downsample
     dropout: float = 0.1  # dropout of the U-Net's 1/16 1x1 convs
     merge: Literal["valid_max", "reference"] = "valid_max"  # reference: max including zeros (released code)

@@ -8,35 +8,17 @@ from torch.utils.data import DataLoader, RandomSampler, Subset
 
 from bimapper.config import Config
 from bimapper.data.batch import collate
-from bimapper.errors import ConfigError
-from bimapper.gt.provider import GTProvider, WithGT
+from bimapper.engine.datasets import gt_provider, open_dataset
+from bimapper.gt.provider import WithGT
 
-__all__ = ["BiMapperData", "base_dataset", "make_dataset"]
-
-
-def base_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
-    """The configured dataset's ``split`` without targets (items in the batch schema; each dataset
-    also offers ``sample_geometry(i)``: the item without images)."""
-    if cfg.data.dataset == "synthetic":
-        from bimapper.synthetic.dataset import SyntheticDataset
-
-        return SyntheticDataset(cfg, split)
-    if cfg.data.dataset == "nuscenes":
-        from bimapper.nuscenes.dataset import NuScenesDataset
-
-        return NuScenesDataset(cfg, split)
-    if cfg.data.dataset == "cam2bev":
-        from bimapper.cam2bev.dataset import Cam2BEVDataset
-
-        return Cam2BEVDataset(cfg, split)
-    raise ConfigError(f"data.dataset: unknown dataset '{cfg.data.dataset}' (synthetic, nuscenes, cam2bev)")
+__all__ = ["BiMapperData", "make_dataset"]
 
 
 def make_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
     """The configured dataset's ``split`` with targets attached (map ground truth, unless the dataset
     brings its own labels)."""
-    ds = base_dataset(cfg, split)
-    return ds if getattr(ds, "provides_targets", False) else WithGT(ds, GTProvider(cfg))
+    ds, provider = open_dataset(cfg, split), gt_provider(cfg)
+    return ds if provider is None else WithGT(ds, provider)
 
 
 class BiMapperData(L.LightningDataModule):

@@ -7,21 +7,22 @@ import json
 from pathlib import Path
 from typing import Any
 
-import torch
 from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
 from bimapper.config import Config
 from bimapper.data.batch import collate
-from bimapper.data.classes import get_class_set
+from bimapper.data.classes import ClassSet, get_class_set
 from bimapper.engine.data import make_dataset
+from bimapper.engine.predict import Predictor
+from bimapper.errors import ConfigError
 from bimapper.metrics import BEVMetrics
 
 __all__ = ["evaluate", "metrics_markdown"]
 
 
 def evaluate(
-    model: torch.nn.Module | None,
+    predictor: Predictor | None,
     cfg: Config,
     split: str = "val",
     out_dir: str | Path | None = None,
@@ -31,10 +32,13 @@ def evaluate(
     batch_size: int = 2,
     num_workers: int = 0,
 ) -> dict[str, Any]:
-    """Metrics of ``model`` (or of the ground truth itself with ``gt_as_pred``) on ``split``.
+    """Metrics of ``predictor``'s model (or of the ground truth itself with ``gt_as_pred``) on ``split`` of
+    ``cfg``'s dataset, by its class set's protocol.
 
     Writes ``out_dir/metrics.json`` and ``out_dir/metrics.md`` when ``out_dir`` is given.
     """
+    if predictor is None and not gt_as_pred:
+        raise ConfigError("--checkpoint: required unless --gt-as-pred")
     classes = get_class_set(cfg.data.classes)
     grid = cfg.grid.build()
     ds = make_dataset(cfg, split)
@@ -42,22 +46,20 @@ def evaluate(
         ds = Subset(ds, range(min(limit, len(ds))))
     loader = DataLoader(ds, batch_size=batch_size, collate_fn=collate, num_workers=num_workers)
     metrics = BEVMetrics(classes, grid)
-    device = next(model.parameters()).device if model is not None else torch.device("cpu")
-    if model is not None:
-        model.eval()
-    with torch.no_grad():
-        for batch in tqdm(loader, desc=f"eval {split}", unit="batch"):
-            if gt_as_pred:
-                logits = batch["bev_gt"].float()
-            else:
-                batch = {k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
-                logits = model(batch)["bev_logits"].float()
-            metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
+    for batch in tqdm(loader, desc=f"eval {split}", unit="batch"):
+        if gt_as_pred or predictor is None:
+            logits = batch["bev_gt"].float()
+        else:
+            logits = predictor.forward(batch)["bev_logits"].float()
+        metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
     result = metrics.compute()
     res = grid.res[0]
     result.update(
         {
             "dataset": cfg.data.dataset,
+            "model": cfg.model.name,
+            "class_set": classes.name,
+            "protocol": classes.protocol,
             "split": split,
             "checkpoint": checkpoint,
             "gt_as_pred": gt_as_pred,
@@ -70,21 +72,32 @@ def evaluate(
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         (out / "metrics.json").write_text(json.dumps(result, indent=2))
-        (out / "metrics.md").write_text(metrics_markdown(result))
+        (out / "metrics.md").write_text(metrics_markdown(result, classes))
     return result
 
 
-def metrics_markdown(m: dict[str, Any]) -> str:
-    """The metrics as a table shaped like the paper's Table I (IoU, CD_p, CD_L, CD per class), or the
-    Cam2BEV table (per-class IoU from one confusion matrix) for class sets without background."""
+MODEL_LABELS = {"bimapper": "Bi-Mapper", "gv_only": "GV-only", "lv_only": "LV-only"}
+"""How a ``model.name`` is labelled in the tables."""
+
+
+def _row_label(m: dict[str, Any]) -> str:
+    if m.get("gt_as_pred"):
+        return "ground truth (self-check)"
+    return f"{MODEL_LABELS.get(m.get('model', ''), m.get('model', 'model'))} (this run)"
+
+
+def metrics_markdown(m: dict[str, Any], classes: ClassSet) -> str:
+    """The metrics as a table shaped like the paper's Table I (IoU, CD_p, CD_L, CD per scored class) for
+    the ``hdmapnet`` protocol, or the Cam2BEV table (per-class IoU from one confusion matrix)."""
     names = m["classes"]
     grid = f"grid x {m['grid']['xbound']}, y {m['grid']['ybound']}; checkpoint: {m['checkpoint'] or '-'}" + (
         "; ground truth as prediction (protocol self-check)" if m.get("gt_as_pred") else ""
     )
-    if "background" not in names:
-        scored = [n for n in names if n != "occluded"]
-        head = "| | " + " | ".join(f"{n} IoU" for n in scored) + " | mean IoU |"
-        row = "| Bi-Mapper (this run) | " + " | ".join(f"{100 * m['iou'][names.index(n)]:.1f}" for n in scored)
+    label = _row_label(m)
+    if classes.protocol == "cam2bev":
+        scored = classes.scored
+        head = "| | " + " | ".join(f"{names[i]} IoU" for i in scored) + " | mean IoU |"
+        row = f"| {label} | " + " | ".join(f"{100 * m['iou'][i]:.1f}" for i in scored)
         return "\n".join(
             [
                 f"# Evaluation: {m['dataset']} {m['split']}",
@@ -99,7 +112,7 @@ def metrics_markdown(m: dict[str, Any]) -> str:
                 "",
             ]
         )
-    fg = [i for i, n in enumerate(names) if n != "background"]
+    fg = classes.scored
     head = "| | " + " | ".join(f"{names[i]} IoU | CD_p | CD_L | CD" for i in fg) + " | all IoU |"
     sep = "|---" * (1 + 4 * len(fg) + 1) + "|"
     cells = []
@@ -109,7 +122,7 @@ def metrics_markdown(m: dict[str, Any]) -> str:
             if "cd" in m
             else [f"{100 * m['iou'][i]:.1f}", "-", "-", "-"]
         )
-    row = "| Bi-Mapper (this run) | " + " | ".join(cells) + f" | {100 * m['miou']:.1f} |"
+    row = f"| {label} | " + " | ".join(cells) + f" | {100 * m['miou']:.1f} |"
     bands = [k for k in m if k.startswith("miou_")]
     lines = [
         f"# Evaluation: {m['dataset']} {m['split']}",

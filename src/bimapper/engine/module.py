@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import random
+from pathlib import Path
 from typing import Any
 
 import lightning as L
@@ -10,21 +11,23 @@ import numpy as np
 import torch
 
 from bimapper import __version__
-from bimapper.config import Config, config_from_dict, to_data
+from bimapper.config import Config, config_from_dict, to_data, with_overrides
 from bimapper.data.classes import get_class_set
-from bimapper.losses import compute_losses
+from bimapper.errors import BimapperError
+from bimapper.losses import BiMapperLoss
 from bimapper.metrics import BEVMetrics, IoUAccumulator
 from bimapper.models import build_model
-from bimapper.rigs import load_rig
+from bimapper.rigs import Rig, load_rig, rig_from_dict
 
-__all__ = ["BiMapperTask", "CHECKPOINT_KEY", "build_train_model", "make_optimizer"]
+__all__ = ["BiMapperTask", "CHECKPOINT_KEY", "build_train_model", "make_optimizer", "read_checkpoint"]
 
 CHECKPOINT_KEY = "bimapper"
 
 
-def build_train_model(cfg: Config) -> torch.nn.Module:
-    """The model of ``cfg`` in the engine's memory layout (``train.channels_last``), on the CPU."""
-    model = build_model(cfg)
+def build_train_model(cfg: Config, rig: Rig | None = None) -> torch.nn.Module:
+    """The model of ``cfg`` (for ``rig``'s cameras; default ``data.rig``) in the engine's memory layout
+    (``train.channels_last``), on the CPU."""
+    model = build_model(cfg, rig)
     if cfg.train.channels_last:
         model.to(memory_format=torch.channels_last)
     return model
@@ -61,12 +64,15 @@ def _set_rng_state(rng: dict[str, Any]) -> None:
 
 
 class BiMapperTask(L.LightningModule):
-    """Trains and validates a model built from ``cfg``; the AML schedule follows ``current_epoch``."""
+    """Trains and validates a model built from ``cfg`` for ``rig`` (default: ``data.rig`` read from disk;
+    a checkpoint's own rig on load); the AML schedule follows ``current_epoch``."""
 
-    def __init__(self, cfg: Config) -> None:
+    def __init__(self, cfg: Config, rig: Rig | None = None) -> None:
         super().__init__()
         self.cfg = cfg
-        self.model = build_train_model(cfg)
+        self.rig = rig if rig is not None else load_rig(cfg.data.rig)
+        self.model = build_train_model(cfg, self.rig)
+        self.loss = BiMapperLoss(cfg)
         self.classes = get_class_set(cfg.data.classes)
         self.grid = cfg.grid.build()
         self._val: BEVMetrics | None = None
@@ -76,7 +82,7 @@ class BiMapperTask(L.LightningModule):
         return self.model(batch)
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        losses = compute_losses(self.model(batch), batch, self.current_epoch, self.cfg)
+        losses = self.loss(self.model(batch), batch, self.current_epoch)
         bs = batch["images"].shape[0]
         for name, value in losses.items():
             self.log(
@@ -92,12 +98,11 @@ class BiMapperTask(L.LightningModule):
 
     def on_validation_epoch_start(self) -> None:
         self._val = BEVMetrics(self.classes, self.grid, chamfer=False)
-        fg = [i for i in range(self.classes.num_classes) if i != self.classes.background]
-        self._val_plane = IoUAccumulator(self.classes.num_classes, fg)
+        self._val_plane = IoUAccumulator(self.classes.num_classes, list(self.classes.scored))
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:
         out = self.model(batch)
-        losses = compute_losses(out, batch, self.current_epoch, self.cfg)
+        losses = self.loss(out, batch, self.current_epoch)
         self.log("val/loss", losses["loss"], batch_size=batch["images"].shape[0], sync_dist=True)
         self._val.update(out["bev_logits"].float(), batch["bev_gt"], batch.get("bev_valid"))
         if "camplane_logits" in out and "camplane_gt" in batch:
@@ -108,9 +113,8 @@ class BiMapperTask(L.LightningModule):
     def on_validation_epoch_end(self) -> None:
         metrics = self._val.compute()
         self.log("val/miou", metrics.get("miou", 0.0), sync_dist=True)
-        for i, name in enumerate(self.classes.names):
-            if i != self.classes.background:
-                self.log(f"val/iou_{name}", metrics["iou"][i], sync_dist=True)
+        for i in self.classes.scored:
+            self.log(f"val/iou_{self.classes.names[i]}", metrics["iou"][i], sync_dist=True)
         if self._val_plane.union.sum() > 0:
             self.log("val/asl_miou", self._val_plane.compute()["miou"], sync_dist=True)
 
@@ -125,7 +129,7 @@ class BiMapperTask(L.LightningModule):
             "config": to_data(self.cfg),
             "classes": list(self.classes.names),
             "grid": self.grid.to_dict(),
-            "rig": load_rig(self.cfg.data.rig).to_dict(),
+            "rig": self.rig.to_dict(),
             "version": __version__,
             "rng": _rng_state(),
         }
@@ -136,9 +140,26 @@ class BiMapperTask(L.LightningModule):
             _set_rng_state(rng)
 
     @classmethod
-    def from_checkpoint(cls, path: str, map_location: str = "cpu") -> BiMapperTask:
-        """Rebuild the task (config, model weights) from a checkpoint file."""
-        ckpt = torch.load(path, map_location=map_location, weights_only=True)
-        task = cls(config_from_dict(ckpt[CHECKPOINT_KEY]["config"]))
+    def from_checkpoint(cls, path: str | Path, map_location: str = "cpu") -> BiMapperTask:
+        """Rebuild the task (config, the checkpoint's own rig, model weights) from a checkpoint file;
+        nothing but the file is read (no rig file, no ImageNet weights)."""
+        ckpt = read_checkpoint(path, map_location)
+        payload = ckpt[CHECKPOINT_KEY]
+        cfg = config_from_dict(payload["config"])
+        rig = rig_from_dict(payload["rig"], source=f"{path}: rig", default_name="checkpoint-rig")
+        if cfg.model.encoder.pretrained:  # the weights come from the checkpoint, not from ImageNet
+            cfg = with_overrides(cfg, ["model.encoder.pretrained=false"])
+        task = cls(cfg, rig)
         task.load_state_dict(ckpt["state_dict"])
         return task
+
+
+def read_checkpoint(path: str | Path, map_location: str = "cpu") -> dict[str, Any]:
+    """A bimapper checkpoint's content, loaded with ``weights_only=True`` (no code runs from the file)."""
+    path = Path(path)
+    if not path.is_file():
+        raise BimapperError(f"checkpoint {path} does not exist")
+    ckpt = torch.load(path, map_location=map_location, weights_only=True)
+    if not isinstance(ckpt, dict) or CHECKPOINT_KEY not in ckpt or "state_dict" not in ckpt:
+        raise BimapperError(f"{path} is not a bimapper checkpoint (no '{CHECKPOINT_KEY}' payload or state_dict)")
+    return ckpt

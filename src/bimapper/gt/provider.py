@@ -12,7 +12,6 @@ float16 coverage + validity) under ``gt.cache``, keyed by a hash of everything t
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import os
@@ -25,48 +24,42 @@ import torch
 
 from bimapper.config import Config
 from bimapper.data.classes import get_class_set
-from bimapper.errors import ConfigError
+from bimapper.errors import BatchError, ConfigError
 from bimapper.gt.camplane import camplane_gt, reference_camplane_gt
 from bimapper.gt.raster import one_hot, rasterise
 from bimapper.gt.vectors import MapVector, MapVectorizer
 from bimapper.maps import MapSource
 
-__all__ = ["GTProvider", "WithGT", "GT_VERSION", "default_map_lookup"]
+__all__ = ["GTProvider", "WithGT", "GT_VERSION"]
 
 GT_VERSION = 2  # bump when the ground-truth code changes what it produces
 
 
-def default_map_lookup(cfg: Config) -> Callable[[str], MapSource]:
-    """The map source for a sample's ``map_id`` for the configured dataset."""
-    if cfg.data.dataset == "synthetic":
-        from bimapper.synthetic.dataset import synthetic_map
-
-        return synthetic_map
-    if cfg.data.dataset == "nuscenes":
-        from bimapper.nuscenes.checks import check_dataroot
-        from bimapper.nuscenes.maps import nuscenes_map
-
-        root = str(check_dataroot(cfg.data.root, cfg.data.nuscenes.version))
-        return functools.partial(nuscenes_map, root)
-    raise ConfigError(f"data.dataset: '{cfg.data.dataset}' has no vector map; its ground truth comes with the labels")
-
-
-def _array(value: Any) -> np.ndarray:
-    return value.numpy() if isinstance(value, torch.Tensor) else np.asarray(value)
+def _array(value: torch.Tensor) -> np.ndarray:
+    """A sample tensor (the batch schema's one representation) as numpy; anything else is a schema error."""
+    if not isinstance(value, torch.Tensor):
+        raise BatchError(f"ground truth expects the sample's tensors (batch schema), got {type(value).__name__}")
+    return value.numpy()
 
 
 class GTProvider:
-    """Map ground truth for the config's grids, line width and class set."""
+    """Map ground truth for the config's grids, line width and class set.
 
-    def __init__(self, cfg: Config, map_lookup: Callable[[str], MapSource] | None = None) -> None:
+    ``map_lookup`` gives the map source of a sample's ``meta['map_id']``; the dataset registry
+    (:func:`bimapper.engine.datasets.dataset_spec`) supplies it, so ground truth knows no dataset.
+    """
+
+    def __init__(self, cfg: Config, map_lookup: Callable[[str], MapSource]) -> None:
         classes = get_class_set(cfg.data.classes)
-        if classes.names != ("background", "divider", "ped_crossing", "boundary"):
-            raise ConfigError(f"data.classes: map ground truth produces the nuscenes-map classes, not '{classes.name}'")
+        if classes.protocol != "hdmapnet":
+            raise ConfigError(
+                f"data.classes: map ground truth draws the HDMapNet classes (nuscenes-map), not '{classes.name}'"
+            )
         self.cfg = cfg
         self.num_classes = classes.num_classes
         self.grid = cfg.grid.build()
         self.plane = cfg.camplane.asl_grid()
-        self.lookup = map_lookup or default_map_lookup(cfg)
+        self.lookup = map_lookup
         self._vectorizers: dict[str, MapVectorizer] = {}
         self.cache = Path(cfg.gt.cache) if cfg.gt.cache else None
 
@@ -141,6 +134,14 @@ class GTProvider:
         self.store(path, out)
         out["camplane"] = out["camplane"].astype(np.float16).astype(np.float32)  # exactly what a reload gives
         return out
+
+    def prepare(self, sample: Mapping[str, Any]) -> bool:
+        """Compute and store the sample's targets unless the cache has them; True when computed."""
+        path = self.path(self.key(sample))
+        if path.is_file():
+            return False
+        self.store(path, self.compute(sample))
+        return True
 
     @staticmethod
     def store(path: Path, out: Mapping[str, np.ndarray]) -> None:

@@ -10,7 +10,7 @@ from bimapper.errors import ConfigError
 from bimapper.losses.aml import aml_losses, aml_schedule, mutual_loss
 from bimapper.losses.terms import asl_loss, bev_bce
 
-__all__ = ["aml_losses", "aml_schedule", "asl_loss", "bev_bce", "bev_pos_weights", "compute_losses", "mutual_loss"]
+__all__ = ["BiMapperLoss", "aml_losses", "aml_schedule", "asl_loss", "bev_bce", "bev_pos_weights", "mutual_loss"]
 
 
 def bev_pos_weights(cfg: Config) -> float | list[float]:
@@ -26,23 +26,31 @@ def bev_pos_weights(cfg: Config) -> float | list[float]:
     return [lc.bev_class_pos_weight.get(n, lc.bev_pos_weight) for n in names]
 
 
-def compute_losses(outputs: dict[str, torch.Tensor], batch: dict, epoch: int, cfg: Config) -> dict[str, torch.Tensor]:
-    """Every loss term by name plus ``loss``, their weighted sum (SPEC section 5).
+class BiMapperLoss:
+    """Every loss term by name plus ``loss``, their weighted sum (SPEC section 5), built once from a config.
 
-    Terms: ``bev`` always; ``asl`` when the model has camera-plane logits and the batch has targets;
-    ``aml_lv_to_gv`` / ``aml_gv_to_lv`` per the AML schedule at ``epoch`` (0-based).
+    ``loss(outputs, batch, epoch)`` with ``epoch`` 0-based (the AML schedule). Terms: ``bev`` always;
+    ``asl`` when the model has camera-plane logits and the batch has targets; ``aml_lv_to_gv`` /
+    ``aml_gv_to_lv`` per the AML schedule at ``epoch``.
     """
-    lc = cfg.loss
-    terms = {"bev": bev_bce(outputs["bev_logits"], batch["bev_gt"], batch.get("bev_valid"), bev_pos_weights(cfg))}
-    total = terms["bev"]
-    if "camplane_logits" in outputs and "camplane_gt" in batch:
-        terms["asl"] = asl_loss(
-            outputs["camplane_logits"], batch["camplane_gt"], batch.get("camplane_valid"), lc.asl_type
-        )
-        total = total + lc.asl_weight * terms["asl"]
-    if "aml_gv_logits" in outputs:
-        for name, value in aml_losses(outputs, epoch, cfg.model.aml).items():
-            terms[name] = value
-            total = total + lc.aml_weight * value
-    terms["loss"] = total
-    return terms
+
+    def __init__(self, cfg: Config) -> None:
+        self.pos_weight = bev_pos_weights(cfg)
+        self.loss_cfg = cfg.loss
+        self.aml_cfg = cfg.model.aml
+
+    def __call__(self, outputs: dict[str, torch.Tensor], batch: dict, epoch: int) -> dict[str, torch.Tensor]:
+        lc = self.loss_cfg
+        terms = {"bev": bev_bce(outputs["bev_logits"], batch["bev_gt"], batch.get("bev_valid"), self.pos_weight)}
+        total = terms["bev"]
+        if "camplane_logits" in outputs and "camplane_gt" in batch:
+            terms["asl"] = asl_loss(
+                outputs["camplane_logits"], batch["camplane_gt"], batch.get("camplane_valid"), lc.asl_type
+            )
+            total = total + lc.asl_weight * terms["asl"]
+        if "aml_gv_logits" in outputs:
+            for name, value in aml_losses(outputs, epoch, self.aml_cfg).items():
+                terms[name] = value
+                total = total + lc.aml_weight * value
+        terms["loss"] = total
+        return terms

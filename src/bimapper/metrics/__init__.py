@@ -22,20 +22,20 @@ __all__ = [
 class BEVMetrics:
     """Everything reported for BEV predictions of one split, by the class set's protocol.
 
-    nuScenes-map classes: IoU (overall and by band) and Chamfer; Cam2BEV classes: confusion IoU.
+    ``hdmapnet`` protocol: IoU (overall and by band) and Chamfer over ``classes.scored``; ``cam2bev``
+    protocol: IoU of ``classes.scored`` from one confusion matrix.
     """
 
     def __init__(self, classes: ClassSet, grid: BEVGrid, chamfer: bool = True) -> None:
         self.classes, self.grid = classes, grid
-        fg = [i for i in range(classes.num_classes) if i != classes.background]
-        x_centres = grid.cell_centres()[0, :, 0]
-        if classes.background is None:
-            scored = [i for i, n in enumerate(classes.names) if n != "occluded"]  # Cam2BEV: road / vehicle / static
+        scored = list(classes.scored)
+        if classes.protocol == "cam2bev":
             self.parts = {"confusion": ConfusionAccumulator(classes.num_classes, scored)}
         else:
-            self.parts = {"iou": IoUAccumulator(classes.num_classes, fg, x_centres)}
+            x_centres = grid.cell_centres()[0, :, 0]
+            self.parts = {"iou": IoUAccumulator(classes.num_classes, scored, x_centres)}
             if chamfer:
-                self.parts["chamfer"] = ChamferAccumulator(classes.num_classes, fg, grid.res)
+                self.parts["chamfer"] = ChamferAccumulator(classes.num_classes, scored, grid.res)
         self.samples = 0
 
     def update(self, logits, gt, valid=None) -> None:

@@ -1,4 +1,4 @@
-"""The Bi-Mapper network and its single-stream variants, built from a :class:`~bimapper.config.Config`.
+"""The Bi-Mapper network and its single-stream variants, composed by :func:`build_model`.
 
 ``forward(batch) -> dict`` (batch schema of docs/conventions.md):
 
@@ -17,32 +17,36 @@ No randomness beyond dropout in training mode, no state kept between calls.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 import torch.nn.functional as F
 from torch import nn
 
-from bimapper.config import Config
-from bimapper.data.classes import ClassSet, get_class_set
+from bimapper.config import Config, FusionConfig
+from bimapper.data.classes import get_class_set
 from bimapper.errors import ConfigError
+from bimapper.geometry import BEVGrid
 from bimapper.models.decoder import BEVDecoder
-from bimapper.models.encoder import ConvBNReLU, ImageEncoder, normalise_images
-from bimapper.models.gv import GVStream
-from bimapper.models.lv import LVStream
+from bimapper.models.encoder import ConvBNReLU, normalise_images
+from bimapper.models.streams import GV_STREAMS, LV_STREAMS, aml_foreground, build_stream
 from bimapper.registry import Registry
-from bimapper.rigs import load_rig
+from bimapper.rigs import Rig, load_rig
 
-__all__ = ["BiMapper", "MODELS", "build_model", "check_model_config", "aml_foreground"]
+__all__ = ["BiMapper", "MODELS", "ModelSpec", "build_model", "check_model_config", "aml_foreground"]
 
 
-def aml_foreground(cfg: Config, classes: ClassSet) -> tuple[int, ...]:
-    """Class channels that count as AML foreground (``model.aml.foreground`` or the class set's)."""
-    names = cfg.model.aml.foreground
-    if names is None:
-        return classes.foreground
-    try:
-        return tuple(classes.index(n) for n in names)
-    except ValueError as exc:
-        raise ConfigError(f"model.aml.foreground: {exc}") from None
+@dataclass(frozen=True)
+class ModelSpec:
+    """A registered ``model.name``: which streams it is composed of."""
+
+    streams: tuple[str, ...]
+
+
+MODELS: Registry[ModelSpec] = Registry("model")
+MODELS.register("bimapper", ModelSpec(("gv", "lv")))
+MODELS.register("gv_only", ModelSpec(("gv",)))
+MODELS.register("lv_only", ModelSpec(("lv",)))
 
 
 def check_model_config(cfg: Config, streams: tuple[str, ...]) -> None:
@@ -71,43 +75,41 @@ def check_model_config(cfg: Config, streams: tuple[str, ...]) -> None:
 
 
 class BiMapper(nn.Module):
-    """GV stream and/or LV stream -> fusion -> x2 -> BEV decoder (SPEC section 4)."""
+    """GV stream and/or LV stream -> fusion -> x2 -> BEV decoder (SPEC section 4), from injected parts.
 
-    def __init__(self, cfg: Config, streams: tuple[str, ...] = ("gv", "lv")) -> None:
+    Args:
+        grid: the output BEV grid ``(Y, X)``.
+        gv, lv: the streams (either may be None, not both); see :mod:`bimapper.models.streams`.
+        fusion: how two streams' ego features combine (weighted sum or concatenation).
+        merge: ``(B, C or 2C, Y/2, X/2) -> (B, C, Y/2, X/2)`` after the fusion.
+        decoder: ``(B, C, Y, X) -> (B, K, Y, X)`` logits.
+        aml_heads: the GV and LV foreground/background heads of AML, or None when AML is off.
+    """
+
+    def __init__(
+        self,
+        grid: BEVGrid,
+        gv: nn.Module | None,
+        lv: nn.Module | None,
+        fusion: FusionConfig,
+        merge: nn.Module,
+        decoder: nn.Module,
+        aml_heads: tuple[nn.Module, nn.Module] | None = None,
+    ) -> None:
         super().__init__()
-        check_model_config(cfg, streams)
-        m = cfg.model
-        self.classes = get_class_set(cfg.data.classes)
-        self.grid = cfg.grid.build()
-        rig = load_rig(cfg.data.rig)
-        self.cameras = len(rig)
-        self.streams = streams
-        c, k = m.channels, self.classes.num_classes
-        self.fusion = m.fusion
-        if "gv" in streams:
-            h, w = cfg.data.image_size_hw
-            encoder = ImageEncoder(m.encoder, c, multiscale=False)
-            self.gv = GVStream(encoder, self.cameras, (h // 16, w // 16), self.grid, m.gv)
-        if "lv" in streams:
-            teacher = aml_foreground(cfg, self.classes) if m.aml.lv_teacher == "asl" else None
-            self.lv = LVStream(
-                ImageEncoder(m.encoder, c, multiscale=True),
-                self.cameras,
-                cfg.camplane.ipm_grid(),
-                cfg.camplane.asl_grid(),
-                self.grid,
-                c,
-                k if m.asl.enabled else 0,
-                m.lv,
-                teacher,
-            )
-        concat = m.fusion.mode == "concat" and len(streams) == 2
-        self.merge = ConvBNReLU(2 * c if concat else c, c, kernel=1)
-        self.decoder = BEVDecoder(c, k, m.decoder)
-        self.aml_on = m.aml.mode != "off"
-        if self.aml_on:
-            self.aml_gv_head = nn.Conv2d(c, 2, 1)
-            self.aml_lv_head = nn.Conv2d(c, 2, 1)
+        assert gv is not None or lv is not None, "a model needs at least one stream"
+        self.grid = grid
+        self.streams = tuple(name for name, s in (("gv", gv), ("lv", lv)) if s is not None)
+        if gv is not None:
+            self.gv = gv
+        if lv is not None:
+            self.lv = lv
+        self.fusion = fusion
+        self.merge = merge
+        self.decoder = decoder
+        self.aml_on = aml_heads is not None
+        if aml_heads is not None:
+            self.aml_gv_head, self.aml_lv_head = aml_heads
 
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
         out: dict[str, torch.Tensor] = {}
@@ -132,16 +134,26 @@ class BiMapper(nn.Module):
         return out
 
 
-MODELS: Registry = Registry("model")
-MODELS.register("bimapper", lambda cfg: BiMapper(cfg, ("gv", "lv")))
-MODELS.register("gv_only", lambda cfg: BiMapper(cfg, ("gv",)))
-MODELS.register("lv_only", lambda cfg: BiMapper(cfg, ("lv",)))
+def build_model(cfg: Config, rig: Rig | None = None) -> BiMapper:
+    """The model ``cfg.model.name``, composed from its registered parts (on the CPU; move it with ``.to``).
 
-
-def build_model(cfg: Config) -> nn.Module:
-    """The registered model ``cfg.model.name`` for this config (on the CPU; move it with ``.to``)."""
+    The only place that composes a network. The camera count comes from ``rig`` (a checkpoint's
+    stored rig on load), or from ``data.rig`` when no rig is given.
+    """
     try:
-        factory = MODELS.get(cfg.model.name)
+        spec = MODELS.get(cfg.model.name)
     except ConfigError as exc:
         raise ConfigError(f"model.name: {exc}") from None
-    return factory(cfg)
+    check_model_config(cfg, spec.streams)
+    m = cfg.model
+    cameras = len(rig if rig is not None else load_rig(cfg.data.rig))
+    classes = get_class_set(cfg.data.classes)
+    # built in this order (GV, LV, merge, decoder, AML heads): it fixes the random initialisation
+    gv = build_stream(GV_STREAMS, m.gv.kind, "model.gv.kind", cfg, cameras, classes) if "gv" in spec.streams else None
+    lv = build_stream(LV_STREAMS, m.lv.kind, "model.lv.kind", cfg, cameras, classes) if "lv" in spec.streams else None
+    c = m.channels
+    concat = m.fusion.mode == "concat" and len(spec.streams) == 2
+    merge = ConvBNReLU(2 * c if concat else c, c, kernel=1)
+    decoder = BEVDecoder(c, classes.num_classes, m.decoder)
+    heads = (nn.Conv2d(c, 2, 1), nn.Conv2d(c, 2, 1)) if m.aml.mode != "off" else None
+    return BiMapper(cfg.grid.build(), gv, lv, m.fusion, merge, decoder, heads)

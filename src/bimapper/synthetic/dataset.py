@@ -40,7 +40,9 @@ from bimapper.synthetic.town import Town, generate_town, seed_for, town_map_id
 
 __all__ = [
     "SyntheticDataset",
+    "cached_town",
     "synthetic_map",
+    "town_of_scene",
     "render_sample",
     "sample_geometry",
     "scene_of",
@@ -54,7 +56,8 @@ _MAP_ID = re.compile(r"^synth-s(\d+)-(train|val|test)-t(\d+)$")
 
 
 @functools.lru_cache(maxsize=8)
-def _town(seed: int, split: str, index: int) -> Town:
+def cached_town(seed: int, split: str, index: int) -> Town:
+    """Town ``index`` of ``split`` for world ``seed`` (generated once per process)."""
     return generate_town(seed, split, index)
 
 
@@ -63,7 +66,7 @@ def synthetic_map(map_id: str) -> MapSource:
     match = _MAP_ID.match(map_id)
     if not match:
         raise BimapperError(f"'{map_id}' is not a synthetic-world map id (expected synth-s<seed>-<split>-t<index>)")
-    return _town(int(match[1]), match[2], int(match[3])).map
+    return cached_town(int(match[1]), match[2], int(match[3])).map
 
 
 @functools.lru_cache(maxsize=64)
@@ -78,7 +81,7 @@ def _scene(
     if not body:
         cfg = replace(cfg, body_pitch_deg=0.0, body_roll_deg=0.0)
     index = scene % towns
-    return make_scene(_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg)
+    return make_scene(cached_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg)
 
 
 def scene_of(cfg: Config, split: str, scene: int) -> Scene:
@@ -89,6 +92,11 @@ def scene_of(cfg: Config, split: str, scene: int) -> Scene:
     return _scene(
         cfg.seed, split, scene, sc.towns[split], cfg.data.rig, sc.frames, sc.calibration_jitter, sc.body_motion
     )
+
+
+def town_of_scene(cfg: Config, split: str, scene: int) -> Town:
+    """The town that scene ``scene`` of ``split`` drives in."""
+    return cached_town(cfg.seed, split, scene_of(cfg, split, scene).town_index)
 
 
 def sample_geometry(cfg: Config, split: str, scene: int, frame: int) -> dict[str, Any]:
@@ -116,7 +124,9 @@ def render_sample(cfg: Config, split: str, scene: int, frame: int) -> dict[str, 
     sample = sample_geometry(cfg, split, scene, frame)
     sc = scene_of(cfg, split, scene)
     seed = cfg.seed
-    renderer = Renderer(_town(seed, split, sc.town_index), RenderConfig(supersample=cfg.data.synthetic.supersample))
+    renderer = Renderer(
+        cached_town(seed, split, sc.town_index), RenderConfig(supersample=cfg.data.synthetic.supersample)
+    )
     light = Lighting.random(np.random.default_rng(seed_for("light", seed, split, scene)))
     pose, t = sample["ego_pose"], float(sc.times[frame])
     rig = sc.rig.resized(cfg.data.image_size_hw)

@@ -9,8 +9,8 @@ import platform
 import torch
 
 from bimapper.bench import model_report, time_model
-from bimapper.cli.app import command
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
+from bimapper.cli.registry import command
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from bimapper.cli.app import command
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
+from bimapper.cli.registry import command
 from bimapper.config import with_overrides
 from bimapper.nuscenes.export import EXPORT_SCENES, export_nuscenes
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from bimapper.cli.app import command
+from bimapper.cli.registry import command
 from bimapper.rigs import bundled_rigs, load_rig
 
 

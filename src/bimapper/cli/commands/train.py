@@ -6,8 +6,8 @@ import argparse
 import time
 from pathlib import Path
 
-from bimapper.cli.app import command
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
+from bimapper.cli.registry import command
 
 
 def _train_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,21 +40,11 @@ def _eval_arguments(parser: argparse.ArgumentParser) -> None:
 def run_eval(args: argparse.Namespace) -> int:
     from bimapper.config import with_overrides
     from bimapper.engine.evaluate import evaluate
-    from bimapper.engine.module import BiMapperTask
+    from bimapper.engine.predict import Predictor
 
-    if args.checkpoint:
-        task = BiMapperTask.from_checkpoint(args.checkpoint)
-        cfg = with_overrides(task.cfg, args.overrides)
-        model = task.model
-    else:
-        cfg, model = config_from_args(args), None
-        if not args.gt_as_pred:
-            from bimapper.errors import ConfigError
-
-            raise ConfigError("--checkpoint: required unless --gt-as-pred")
-    m = evaluate(
-        model, cfg, args.split, args.out, gt_as_pred=args.gt_as_pred, limit=args.limit, checkpoint=args.checkpoint or ""
-    )
+    predictor = Predictor.from_checkpoint(args.checkpoint) if args.checkpoint else None
+    cfg = with_overrides(predictor.cfg, args.overrides) if predictor else config_from_args(args)
+    m = evaluate(predictor, cfg, args.split, args.out, args.gt_as_pred, args.limit, args.checkpoint or "")
     print(Path(args.out, "metrics.md").read_text())
     print(f"mIoU {100 * m['miou']:.1f} on {m['samples']} samples; wrote {args.out}/metrics.json")
     return 0

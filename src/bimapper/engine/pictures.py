@@ -1,0 +1,63 @@
+"""The pictures behind ``bimapper viz``: a synthetic sample, a sample's ground truth, a checkpoint's
+prediction, and a rig's camera planes. Each writes one PNG and returns its path."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from bimapper.config import Config, with_overrides
+from bimapper.data.batch import collate
+from bimapper.data.classes import get_class_set
+from bimapper.engine.data import make_dataset
+from bimapper.engine.datasets import gt_provider, open_dataset
+from bimapper.engine.predict import Predictor
+from bimapper.errors import ConfigError
+from bimapper.rigs import load_rig
+
+__all__ = ["draw_camera_planes", "draw_gt", "draw_prediction", "draw_synthetic"]
+
+
+def draw_camera_planes(cfg: Config, out: str | Path) -> Path:
+    """The rig's camera planes (IPM footprints) on the BEV grid."""
+    from bimapper.viz.footprints import plot_camplane_footprints
+
+    rig = load_rig(cfg.data.rig).resized(cfg.data.image_size_hw)
+    return plot_camplane_footprints(rig, cfg.grid.build(), cfg.camplane.ipm_grid().with_shape((64, 176)), out)
+
+
+def draw_gt(cfg: Config, split: str, index: int, out: str | Path) -> Path:
+    """Sample ``index`` of ``split`` with its ground truth (map vectors in the cameras where the ground
+    truth is drawn from a map, the BEV raster, the camera planes)."""
+    from bimapper.viz.gt import plot_gt
+
+    ds, provider = open_dataset(cfg, split), gt_provider(cfg)
+    sample, vectors = ds[index], []
+    if provider is not None:
+        sample, vectors = provider.attach(sample), provider.vectors(sample)
+    classes = get_class_set(cfg.data.classes)
+    return plot_gt(sample, vectors, classes, cfg.grid.build(), cfg.camplane.asl_grid(), out)
+
+
+def draw_synthetic(cfg: Config, split: str, index: int, out: str | Path) -> Path:
+    """A synthetic-world sample: the cameras and a top-down view of its town."""
+    from bimapper.synthetic.dataset import SyntheticDataset, town_of_scene
+    from bimapper.viz.synthetic import plot_synthetic_sample
+
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(f"data.dataset: 'viz synthetic' draws the synthetic world, not '{cfg.data.dataset}'")
+    ds = SyntheticDataset(cfg, split)
+    scene, _ = ds.index(index)
+    return plot_synthetic_sample(ds[index], town_of_scene(cfg, split, scene), out)
+
+
+def draw_prediction(checkpoint: str | Path, overrides: list[str], split: str, index: int, out: str | Path) -> Path:
+    """A checkpoint's prediction panel for sample ``index`` of ``split`` (the checkpoint's config, with
+    ``overrides``)."""
+    from bimapper.viz.panels import plot_prediction
+
+    predictor = Predictor.from_checkpoint(checkpoint)
+    cfg = with_overrides(predictor.cfg, overrides)
+    batch = collate([make_dataset(cfg, split)[index]])
+    return plot_prediction(
+        batch, predictor.forward(batch), predictor.classes, predictor.grid, cfg.camplane.ipm_grid(), out
+    )

@@ -1,0 +1,133 @@
+"""Inference as a library: :class:`Predictor` runs a trained checkpoint on a batch, or on a user's own
+images and calibration (``bimapper predict``, the demo's panel, ``viz prediction``, evaluation).
+
+    >>> predictor = Predictor.from_checkpoint("runs/demo/checkpoints/last.ckpt")
+    >>> result = predictor.predict(images, load_rig("my-car.json"))   # images: N x (H, W, 3) RGB uint8
+    >>> result.index.shape, result.probs.shape                        # (Y, X), (K, Y, X)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from bimapper.config import Config
+from bimapper.data.batch import to_device
+from bimapper.data.classes import ClassSet, get_class_set
+from bimapper.data.images import read_rgb
+from bimapper.engine.module import BiMapperTask
+from bimapper.errors import ConfigError
+from bimapper.geometry import BEVGrid
+from bimapper.rigs import Rig
+from bimapper.viz.gt import colour_index
+
+__all__ = ["Prediction", "Predictor"]
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """One BEV map on the model's grid (ego frame, row = y index, column = x index).
+
+    ``probs (K, Y, X)`` float32 softmax over the class channels of ``classes``; ``index (Y, X)`` uint8
+    the most probable class.
+    """
+
+    probs: np.ndarray
+    index: np.ndarray
+    classes: ClassSet
+    grid: BEVGrid
+
+    def save(self, out: str | Path) -> list[Path]:
+        """Write ``bev_probs.npy`` (float16), ``bev_index.npy`` and ``bev.png`` (registry colours, rows
+        flipped so ego left is up) into folder ``out``; returns the paths."""
+        out = Path(out)
+        if out.exists() and not out.is_dir():
+            raise ConfigError(f"--out: {out} is a file, expected a folder")
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [out / "bev_probs.npy", out / "bev_index.npy", out / "bev.png"]
+        np.save(paths[0], self.probs.astype(np.float16))
+        np.save(paths[1], self.index)
+        rgb = colour_index(self.index, self.classes)[::-1]
+        cv2.imwrite(str(paths[2]), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+        return paths
+
+
+class Predictor:
+    """A trained model with its config and the rig it was trained for, ready for inference.
+
+    ``forward(batch)`` is the one "eval mode, no grad, on the model's device" forward every caller
+    uses; ``predict(images, rig)`` checks the rig against the trained one, resizes the images to the
+    model input and rescales K with them.
+    """
+
+    def __init__(self, model: torch.nn.Module, cfg: Config, rig: Rig) -> None:
+        self.model, self.cfg, self.rig = model.eval(), cfg, rig
+        self.classes = get_class_set(cfg.data.classes)
+        self.grid = cfg.grid.build()
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu") -> Predictor:
+        """Load ``path`` (weights, config and the rig stored in it; no other file is read) onto ``device``."""
+        task = BiMapperTask.from_checkpoint(str(path))
+        return cls(task.model.to(device), task.cfg, task.rig)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.model.parameters()).device
+
+    def forward(self, batch: dict) -> dict[str, torch.Tensor]:
+        """The model's outputs for a collated ``batch`` (moved to the model's device)."""
+        self.model.eval()
+        with torch.no_grad():
+            return self.model(to_device(batch, self.device))
+
+    def check_rig(self, rig: Rig) -> None:
+        """Refuse a rig whose cameras differ from the trained rig's in count, names or order."""
+        names, trained = list(rig.camera_names), list(self.rig.camera_names)
+        if names != trained:
+            raise ConfigError(
+                f"calibration: cameras {names} do not match the checkpoint's rig {trained} (count, names and order "
+                "must match: the GV stream has one MLP per camera)"
+            )
+
+    def batch(self, images: Sequence[np.ndarray], rig: Rig) -> dict:
+        """A one-sample batch from N ``(H, W, 3)`` uint8 RGB images taken with ``rig`` (at its image size)."""
+        self.check_rig(rig)
+        if len(images) != len(rig):
+            raise ConfigError(f"images: {len(images)} given for {len(rig)} cameras ({', '.join(rig.camera_names)})")
+        h, w = rig.image_size_hw
+        size_hw = tuple(self.cfg.data.image_size_hw)
+        chw = []
+        for name, img in zip(rig.camera_names, images, strict=True):
+            if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
+                raise ConfigError(f"images: {name} must be (H, W, 3) uint8 RGB, got {img.shape} {img.dtype}")
+            if img.shape[:2] != (h, w):
+                raise ConfigError(f"images: {name} is {img.shape[1]} x {img.shape[0]}, the calibration says {w} x {h}")
+            if img.shape[:2] != size_hw:
+                img = cv2.resize(img, size_hw[::-1], interpolation=cv2.INTER_AREA)
+            chw.append(img.transpose(2, 0, 1))
+        model_rig = rig.resized(size_hw)
+        return {
+            "images": torch.from_numpy(np.stack(chw))[None],
+            "intrinsics": model_rig.intrinsics()[None],
+            "ego_T_cam": model_rig.ego_T_cam()[None],
+            "ego_pose": torch.eye(4, dtype=torch.float64)[None],
+        }
+
+    def predict(self, images: Sequence[np.ndarray], rig: Rig) -> Prediction:
+        """The BEV map of N ``(H, W, 3)`` uint8 RGB images in ``rig``'s camera order."""
+        logits = self.forward(self.batch(images, rig))["bev_logits"][0].float()
+        probs = logits.softmax(0).cpu().numpy()
+        return Prediction(probs, probs.argmax(0).astype(np.uint8), self.classes, self.grid)
+
+    def predict_files(self, paths: Sequence[str | Path], rig: Rig) -> Prediction:
+        """:meth:`predict` on image files (errors name the file that cannot be read)."""
+        self.check_rig(rig)
+        if len(paths) != len(rig):
+            raise ConfigError(f"images: {len(paths)} files for {len(rig)} cameras ({', '.join(rig.camera_names)})")
+        return self.predict([read_rgb(Path(p), "image") for p in paths], rig)

@@ -1,0 +1,77 @@
+"""The stream registries: ``model.gv.kind`` and ``model.lv.kind`` name the view transforms a model is
+built from (timm-style: a name -> a factory). The baselines and Table 9 register further GV streams
+here (an LSS lift-splat, HDMapNet's view transformer) next to Bi-Mapper's per-camera MLP.
+
+A factory takes ``(cfg, cameras, classes)`` and returns the stream module: a GV stream maps
+``images (B, N, 3, H, W)`` (normalised) to ``(B, C, Y/2, X/2)`` ego features; an LV stream maps the
+batch to a dict with at least ``lv_bev (B, C, Y/2, X/2)`` and ``lv_seen (B, Y/2, X/2)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from torch import nn
+
+from bimapper.config import Config
+from bimapper.data.classes import ClassSet
+from bimapper.errors import ConfigError
+from bimapper.models.encoder import ImageEncoder
+from bimapper.models.gv import GVStream
+from bimapper.models.lv import LVStream
+from bimapper.registry import Registry
+
+__all__ = ["GV_STREAMS", "LV_STREAMS", "StreamFactory", "aml_foreground", "build_stream"]
+
+StreamFactory = Callable[[Config, int, ClassSet], nn.Module]
+
+GV_STREAMS: Registry[StreamFactory] = Registry("GV stream")
+LV_STREAMS: Registry[StreamFactory] = Registry("LV stream")
+
+
+def aml_foreground(cfg: Config, classes: ClassSet) -> tuple[int, ...]:
+    """Class channels that count as AML foreground (``model.aml.foreground`` or the class set's)."""
+    names = cfg.model.aml.foreground
+    if names is None:
+        return classes.aml_foreground
+    try:
+        return tuple(classes.index(n) for n in names)
+    except ValueError as exc:
+        raise ConfigError(f"model.aml.foreground: {exc}") from None
+
+
+@GV_STREAMS.register("mlp")
+def _mlp_gv(cfg: Config, cameras: int, classes: ClassSet) -> nn.Module:
+    """Bi-Mapper's GV stream (paper Eq. 2): per-camera MLPs from the 1/16 feature map to the ego grid."""
+    h, w = cfg.data.image_size_hw
+    encoder = ImageEncoder(cfg.model.encoder, cfg.model.channels, multiscale=False)
+    return GVStream(encoder, cameras, (h // 16, w // 16), cfg.grid.build(), cfg.model.gv)
+
+
+@LV_STREAMS.register("camplane")
+def _camplane_lv(cfg: Config, cameras: int, classes: ClassSet) -> nn.Module:
+    """Bi-Mapper's LV stream: IPM onto the plane y_c = h in each camera frame, U-Net, ASL head, merge."""
+    m = cfg.model
+    teacher = aml_foreground(cfg, classes) if m.aml.lv_teacher == "asl" else None
+    return LVStream(
+        ImageEncoder(m.encoder, m.channels, multiscale=True),
+        cameras,
+        cfg.camplane.ipm_grid(),
+        cfg.camplane.asl_grid(),
+        cfg.grid.build(),
+        m.channels,
+        classes.num_classes if m.asl.enabled else 0,
+        m.lv,
+        teacher,
+    )
+
+
+def build_stream(
+    registry: Registry[StreamFactory], kind: str, key: str, cfg: Config, cameras: int, classes: ClassSet
+) -> nn.Module:
+    """The stream ``registry[kind]``; an unknown kind is a ConfigError naming config key ``key``."""
+    try:
+        factory = registry.get(kind)
+    except ConfigError as exc:
+        raise ConfigError(f"{key}: {exc}") from None
+    return factory(cfg, cameras, classes)

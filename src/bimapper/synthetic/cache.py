@@ -1,0 +1,77 @@
+"""Rendering a split of the synthetic world into its on-disk cache (resumable, optionally in parallel)."""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from tqdm import tqdm
+
+from bimapper import __version__
+from bimapper.config import Config, save_config, to_data
+from bimapper.errors import ConfigError
+from bimapper.rigs import load_rig
+from bimapper.synthetic.dataset import render_sample, sample_dir, synthetic_map, write_sample
+from bimapper.synthetic.town import town_map_id
+
+__all__ = ["render_split", "write_dataset_info"]
+
+INFO_NAME = "dataset.json"
+
+
+def write_dataset_info(cfg: Config, out: Path) -> None:
+    """Record what ``out`` holds (``dataset.json``: seed, rig, image size, world settings) and the config;
+    a folder that already holds another seed, rig or image size is refused."""
+    out.mkdir(parents=True, exist_ok=True)
+    info_path = out / INFO_NAME
+    info = {
+        "bimapper": __version__,
+        "seed": cfg.seed,
+        "rig": load_rig(cfg.data.rig).to_dict(),
+        "image_size_hw": list(cfg.data.image_size_hw),
+        "synthetic": to_data(cfg.data.synthetic),
+    }
+    if info_path.is_file():
+        old = json.loads(info_path.read_text())
+        for key in ("seed", "rig", "image_size_hw"):
+            if old.get(key) != info[key]:
+                raise ConfigError(f"{out}: already holds a dataset with another {key}; use a new --out folder")
+    info_path.write_text(json.dumps(info, indent=1))
+    save_config(cfg, out)
+
+
+def _render_one(job: tuple[Config, str, int, int, str]) -> None:
+    cfg, split, scene, frame, out = job
+    write_sample(out, render_sample(cfg, split, scene, frame))
+
+
+def render_split(cfg: Config, split: str, out: str | Path, workers: int = 1) -> tuple[int, int]:
+    """Render ``split`` of ``cfg``'s synthetic world into ``out`` (``dataset.json``, maps, samples);
+    finished samples are skipped. Returns (rendered, skipped)."""
+    out = Path(out)
+    write_dataset_info(cfg, out)
+    scenes, frames = cfg.data.synthetic.scenes[split], cfg.data.synthetic.frames
+    (out / "maps").mkdir(parents=True, exist_ok=True)
+    for t in range(min(cfg.data.synthetic.towns[split], scenes)):
+        map_id = town_map_id(cfg.seed, split, t)
+        source = synthetic_map(map_id)
+        layers = {layer: [g.wkt for g in source.geometries(layer)] for layer in source.layers}
+        (out / "maps" / f"{map_id}.json").write_text(json.dumps(layers))
+    todo = [
+        (cfg, split, s, f, str(out))
+        for s in range(scenes)
+        for f in range(frames)
+        if not (sample_dir(out, split, s, f) / "sample.json").is_file()
+    ]
+    skipped = scenes * frames - len(todo)
+    with tqdm(total=len(todo), desc=f"synth {split}", unit="sample") as bar:
+        if workers > 1:
+            with ProcessPoolExecutor(workers) as pool:
+                for _ in pool.map(_render_one, todo, chunksize=4):
+                    bar.update()
+        else:
+            for job in todo:
+                _render_one(job)
+                bar.update()
+    return len(todo), skipped
