@@ -38,6 +38,7 @@ def test_config_prints_resolved_yaml_and_rejects_unknown_keys(capsys, tmp_path):
     assert "data.nope: unknown key" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_demo_runs_end_to_end_and_writes_its_report(capsys, tmp_path):
     out = tmp_path / "demo"
     small = [

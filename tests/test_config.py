@@ -37,7 +37,7 @@ def test_list_of_bases_is_laid_over_in_order(tmp_path):
     assert cfg.name == "b" and cfg.seed == 2 and cfg.data.rig == "cam2bev-1_FRLR" and cfg.data.classes == "cam2bev"
     assert cfg.model.channels == 32  # from the preset, not overridden
     (tmp_path / "bad.yaml").write_text("base: [a.yaml, 3]\n")
-    with pytest.raises(ConfigError, match="'base' must be a file name, preset:NAME or a list of them"):
+    with pytest.raises(ConfigError, match="'base' must be a file name, a shipped config name or a list of them"):
         load_config(tmp_path / "bad.yaml")
 
 
@@ -119,12 +119,12 @@ def test_yaml_off_is_a_string_not_false(tmp_path):
 
 
 def test_every_shipped_config_validates():
-    import pathlib
+    from bimapper.config import shipped_config_names, shipped_configs
 
-    folder = pathlib.Path(__file__).resolve().parents[1] / "configs"
-    names = sorted(p.stem for p in folder.glob("*.yaml"))
-    assert {"synthetic-demo", "synthetic", "nuscenes-paper", "cam2bev-paper", "tiny-cpu"} <= set(names)
+    names = shipped_config_names()
+    assert {"synthetic-demo", "synthetic", "nuscenes-paper", "cam2bev-paper", "tiny-cpu", "paper"} <= set(names)
     for name in names:
-        cfg = load_config(folder / f"{name}.yaml")
-        cfg.grid.build().check_divisible(8)
+        assert load_config(name) == load_config(shipped_configs() / f"{name}.yaml")
+        load_config(name).grid.build().check_divisible(8)
+    assert load_config("preset:tiny-cpu") == load_config("tiny-cpu")
     assert load_config("cam2bev-paper").grid.build().shape == (256, 512)

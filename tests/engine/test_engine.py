@@ -9,6 +9,7 @@ import sys
 
 import cv2
 import numpy as np
+import pytest
 import torch
 
 from bimapper.cli import main
@@ -155,6 +156,7 @@ def test_resume_continues_at_the_next_epoch(tiny_overrides, tmp_path):
     assert any(r.get("train/aml_gv_to_lv_epoch") for r in rows if r["epoch"] == "1")  # the schedule after resume
 
 
+@pytest.mark.slow
 def test_ddp_two_cpu_processes(tiny_overrides, tmp_path):
     sets = sum([["--set", o] for o in tiny_overrides + ["train.devices=2", "train.accelerator=cpu"]], [])
     cmd = [sys.executable, "-m", "bimapper.cli", "train", "--config", "tiny-cpu", *sets, "--out", str(tmp_path)]
@@ -165,6 +167,7 @@ def test_ddp_two_cpu_processes(tiny_overrides, tmp_path):
     assert "trained 2 epochs" in done.stdout
 
 
+@pytest.mark.slow
 def test_overfit_one_batch(tiny_overrides):
     torch.manual_seed(0)
     cfg = load_config("tiny-cpu", tiny_overrides)

@@ -21,6 +21,7 @@ def paper_run():
     return cfg, model, out, losses
 
 
+@pytest.mark.slow
 def test_paper_config_output_shapes(paper_run):
     _, _, out, losses = paper_run
     assert out["bev_logits"].shape == (1, 4, 200, 400)
@@ -31,6 +32,7 @@ def test_paper_config_output_shapes(paper_run):
     assert all(torch.isfinite(v) for v in losses.values())
 
 
+@pytest.mark.slow
 def test_paper_config_parameter_counts(paper_run):
     _, model, _, _ = paper_run
     mlp = sum(p.numel() for n, p in model.gv.named_parameters() if n.startswith(("fc1", "fc2")))
@@ -39,6 +41,7 @@ def test_paper_config_parameter_counts(paper_run):
     assert 165e6 < total < 175e6  # the paper model: about 171 M
 
 
+@pytest.mark.slow
 def test_paper_config_backward_reaches_every_parameter(paper_run):
     _, model, _, _ = paper_run
     missing = [n for n, p in model.named_parameters() if p.grad is None]

@@ -1,4 +1,4 @@
-"""The typed, validated config system (YAML files under configs/, dotted overrides)."""
+"""The typed, validated config system (YAML files, the shipped ones under bimapper/configs/; dotted overrides)."""
 
 from bimapper.config.io import (
     RESOLVED_CONFIG_NAME,
@@ -9,6 +9,8 @@ from bimapper.config.io import (
     parse_override,
     resolve_config_path,
     save_config,
+    shipped_config_names,
+    shipped_configs,
     with_overrides,
 )
 from bimapper.config.schema import (
@@ -57,6 +59,8 @@ __all__ = [
     "parse_override",
     "resolve_config_path",
     "save_config",
+    "shipped_config_names",
+    "shipped_configs",
     "to_data",
     "with_overrides",
 ]

@@ -1,11 +1,13 @@
 """Loading, overriding and saving configs.
 
-A config file is YAML under ``configs/``; it may name a ``base:`` file (relative to itself) or a
-package preset (``base: preset:tiny-cpu``) whose values it overrides. ``preset:NAME`` also works
-wherever a config file is asked for. Command-line overrides are dotted ``key=value`` pairs whose value is read as
-YAML (``model.fusion.lv_weight=0.1``, ``grid.xbound=[-30,30,0.3]``). The result is validated
-into :class:`~bimapper.config.schema.Config`: unknown keys and wrong types are errors naming the
-dotted key.
+A config file is YAML; the shipped ones are package data (``bimapper/configs/*.yaml``, read with
+``importlib.resources``, so they resolve from an installed wheel in any folder). A file may name
+``base:`` files whose values it overrides: each is a path relative to the file, else a shipped
+config by name (``tiny-cpu`` or ``tiny-cpu.yaml``; ``preset:tiny-cpu`` is the same).
+
+Command-line overrides are dotted ``key=value`` pairs whose value is read as YAML
+(``model.fusion.lv_weight=0.1``, ``grid.xbound=[-30,30,0.3]``). The result is validated into
+:class:`~bimapper.config.schema.Config`: unknown keys and wrong types are errors naming the dotted key.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import copy
 import re
 from collections.abc import Iterable
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +34,8 @@ __all__ = [
     "save_config",
     "config_to_yaml",
     "resolve_config_path",
+    "shipped_config_names",
+    "shipped_configs",
     "RESOLVED_CONFIG_NAME",
 ]
 
@@ -56,29 +61,43 @@ def _load_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
 
 
-_SOURCE_CONFIGS = Path(__file__).resolve().parents[3] / "configs"  # the checkout's configs/ (editable installs)
+_PRESET = "preset:"  # older spelling of "a shipped config by name"
 
 
-_PRESET = "preset:"
+def shipped_configs() -> Path:
+    """The folder of the shipped configs inside the installed package."""
+    return Path(str(resources.files("bimapper") / "configs"))
 
 
-def _preset(name: str) -> dict[str, Any]:
-    from bimapper.config.presets import PRESETS
+def shipped_config_names() -> list[str]:
+    """Names of the shipped configs (``--config NAME``)."""
+    return sorted(p.stem for p in shipped_configs().glob("*.yaml"))
 
-    return copy.deepcopy(PRESETS.get(name[len(_PRESET) :]))
+
+def _shipped(name: str) -> Path | None:
+    name = name[len(_PRESET) :] if name.startswith(_PRESET) else name
+    path = shipped_configs() / (name if name.endswith(".yaml") else f"{name}.yaml")
+    return path if path.is_file() and "/" not in name else None
 
 
 def resolve_config_path(name_or_path: str | Path) -> Path:
-    """A config file path, or a name looked up as ``configs/<name>.yaml`` (cwd, then the checkout)."""
+    """A config file path, or a name: ``configs/<name>.yaml`` in the current folder (a user's own
+    configs), then the shipped config ``<name>``."""
+    text = str(name_or_path)
     path = Path(name_or_path)
-    if path.is_file():
-        return path
-    for folder in (Path.cwd() / "configs", _SOURCE_CONFIGS):
-        candidate = folder / f"{name_or_path}.yaml"
+    if not text.startswith(_PRESET):
+        if path.is_file():
+            return path
+        candidate = Path.cwd() / "configs" / f"{text}.yaml"
         if candidate.is_file():
             return candidate
-    known = sorted(p.stem for p in _SOURCE_CONFIGS.glob("*.yaml")) if _SOURCE_CONFIGS.is_dir() else []
-    raise ConfigError(f"config '{name_or_path}': no such file or configs/<name>.yaml; known names: {', '.join(known)}")
+    shipped = _shipped(text)
+    if shipped is not None:
+        return shipped
+    raise ConfigError(
+        f"config '{name_or_path}': no such file, configs/<name>.yaml or shipped config; "
+        f"shipped: {', '.join(shipped_config_names())}"
+    )
 
 
 def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
@@ -100,9 +119,25 @@ def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     merged: dict[str, Any] = {}
     for b in bases:  # later bases override earlier ones, the file overrides them all
         if not isinstance(b, str):
-            raise ConfigError(f"{path}: 'base' must be a file name, preset:NAME or a list of them, got {base!r}")
-        merged = _merge(merged, _preset(b) if b.startswith(_PRESET) else _read_yaml(path.parent / b, (*chain, path)))
+            raise ConfigError(
+                f"{path}: 'base' must be a file name, a shipped config name or a list of them, got {base!r}"
+            )
+        merged = _merge(merged, _read_yaml(_base_path(path, b), (*chain, path)))
     return _merge(merged, data)
+
+
+def _base_path(path: Path, base: str) -> Path:
+    """A ``base:`` entry of ``path``: relative to its folder, else a shipped config."""
+    local = path.parent / base
+    if not base.startswith(_PRESET) and local.is_file():
+        return local
+    shipped = _shipped(base)
+    if shipped is None:
+        raise ConfigError(
+            f"{path}: base '{base}' is neither a file next to it nor a shipped config "
+            f"({', '.join(shipped_config_names())})"
+        )
+    return shipped
 
 
 def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
@@ -158,12 +193,7 @@ def with_overrides(config: Config, overrides: Iterable[str]) -> Config:
 
 def load_config(name_or_path: str | Path | None = None, overrides: Iterable[str] = ()) -> Config:
     """Load a config file (or the defaults when None), apply overrides, validate."""
-    if name_or_path is None:
-        data: dict[str, Any] = {}
-    elif str(name_or_path).startswith(_PRESET):
-        data = _preset(str(name_or_path))
-    else:
-        data = _read_yaml(resolve_config_path(name_or_path))
+    data = {} if name_or_path is None else _read_yaml(resolve_config_path(name_or_path))
     return config_from_dict(data, overrides)
 
 

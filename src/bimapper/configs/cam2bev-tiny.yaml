@@ -1,7 +1,7 @@
 # The tiny CPU model on Cam2BEV data (or `bimapper export-cam2bev` output), Cam2BEV protocol grid:
 # a smoke test of the whole Cam2BEV path on a laptop. The GV hidden width is cut to 256
 # (the 8192-cell GV grid would otherwise need a 67 M-weight layer per camera).
-base: [preset:tiny-cpu, cam2bev-paper.yaml]
+base: [tiny-cpu.yaml, cam2bev-paper.yaml]
 name: cam2bev-tiny
 data:
   image_size_hw: [64, 128]

@@ -7,7 +7,7 @@
 # weights (~68 M), 273 M for the four cameras; the input size (128 x 256, the labels' 1:2 aspect
 # at the paper's 128-pixel height) keeps layer 1 small, the hidden width follows the paper (= GV cells).
 #   bimapper train --config cam2bev-paper --set data.root=/data/cam2bev/1_FRLR --out runs/cam2bev
-base: preset:paper
+base: paper.yaml
 name: cam2bev-paper
 data:
   dataset: cam2bev

@@ -1,7 +1,7 @@
 # The paper-size Bi-Mapper (the nuScenes configuration: 6 x 128 x 352 images, BEV 200 x 400 at
 # 0.15 m, C = 64, the paper's training recipe) on the synthetic world. GPU work in practice: one
 # training sample takes about 5 s on 2 CPU cores (docs/PERFORMANCE.md).
-base: preset:paper
+base: paper.yaml
 name: synthetic
 data:
   dataset: synthetic

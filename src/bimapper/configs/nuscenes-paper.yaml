@@ -3,7 +3,7 @@
 # Set data.root to your nuScenes dataroot (docs/nuscenes.md), e.g.
 #   bimapper prepare-gt --config nuscenes-paper --set data.root=/data/nuscenes --split train --workers 8
 #   bimapper train --config nuscenes-paper --set data.root=/data/nuscenes --out runs/nuscenes-paper
-base: preset:paper
+base: paper.yaml
 name: nuscenes-paper
 data:
   dataset: nuscenes

@@ -1,6 +1,6 @@
 # The embedded default: the tiny CPU model trained on the synthetic world (nuScenes rig) and
 # evaluated on held-out towns. `bimapper demo` / `make demo` runs it end to end.
-base: preset:tiny-cpu
+base: tiny-cpu.yaml
 name: synthetic-demo
 seed: 0
 data:

@@ -1,6 +1,6 @@
 # The tiny CPU model on nuScenes v1.0-mini (or on `bimapper export-nuscenes` output): a smoke test
 # of the whole nuScenes path on a laptop. Set data.root (docs/nuscenes.md).
-base: preset:tiny-cpu
+base: tiny-cpu.yaml
 name: nuscenes-mini
 data:
   dataset: nuscenes
