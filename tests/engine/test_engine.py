@@ -17,6 +17,7 @@ from bimapper.config import load_config
 from bimapper.data.batch import collate
 from bimapper.engine import make_dataset, train
 from bimapper.engine.module import CHECKPOINT_KEY
+from bimapper.errors import ConfigError
 from bimapper.losses import BiMapperLoss
 from bimapper.metrics import IoUAccumulator
 from bimapper.models import build_model
@@ -122,6 +123,92 @@ def test_predict_on_user_images_and_calibration(trained_run, tiny_overrides, tmp
         == 2
     )
     assert "do not match the checkpoint's rig" in capsys.readouterr().err
+
+
+def test_predict_resizes_native_images_and_rescales_k(trained_run, tiny_overrides, tmp_path):
+    """Images at twice the model size (each pixel a 2 x 2 block) with K for that size give the prediction
+    of the model-size images: the resize (area) and the K rescale really run."""
+    from bimapper.engine.predict import Predictor
+    from bimapper.rigs import load_rig
+
+    paths, _ = _write_user_inputs(tiny_overrides, tmp_path)
+    small_rig = load_rig(tmp_path / "calib.json")
+    images = [cv2.cvtColor(cv2.imread(p), cv2.COLOR_BGR2RGB) for p in paths]
+    predictor = Predictor.from_checkpoint(trained_run / "checkpoints" / "last.ckpt")
+    small = predictor.predict(images, small_rig)
+    h, w = small_rig.image_size_hw
+    big_rig = small_rig.resized((2 * h, 2 * w))
+    assert np.allclose(big_rig.cameras[1].intrinsics[0, 0], 2 * small_rig.cameras[1].intrinsics[0, 0])
+    big = predictor.predict([np.repeat(np.repeat(i, 2, 0), 2, 1) for i in images], big_rig)
+    assert np.allclose(big.probs, small.probs, atol=1e-5) and np.array_equal(big.index, small.index)
+    wrong = predictor.predict([np.repeat(np.repeat(i, 2, 0), 2, 1) for i in images], small_rig.resized((2 * h, 2 * w)))
+    assert np.array_equal(wrong.probs, big.probs)  # same input, same output (no hidden state)
+    with pytest.raises(ConfigError, match="calibration says"):
+        predictor.predict(images, big_rig)
+
+
+def test_checkpoint_rebuilds_without_its_rig_file(tiny_overrides, tmp_path, capsys):
+    """Trained with a rig JSON in a folder that is then deleted: the checkpoint's own rig rebuilds the model."""
+    import shutil
+
+    from bimapper.rigs import load_rig
+
+    rig_dir = tmp_path / "rigs"
+    rig_dir.mkdir()
+    (rig_dir / "my-car.json").write_text(json.dumps(load_rig("nuscenes-n015").to_dict()))
+    cfg = load_config(
+        "tiny-cpu",
+        tiny_overrides + [f"data.rig={rig_dir / 'my-car.json'}", "train.epochs=1", "train.keep_checkpoints=last"],
+    )
+    train(cfg, tmp_path / "run", enable_progress_bar=False)
+    paths, _ = _write_user_inputs(tiny_overrides, tmp_path)
+    shutil.rmtree(rig_dir)
+    ckpt = str(tmp_path / "run" / "checkpoints" / "last.ckpt")
+    args = ["predict", "--checkpoint", ckpt, "--images", *paths, "--calib", str(tmp_path / "calib.json")]
+    assert main([*args, "--out", str(tmp_path / "pred")]) == 0
+    assert np.load(tmp_path / "pred" / "bev_index.npy").shape == (80, 160)
+
+
+def test_resume_restores_optimizer_schedule_and_rng(tiny_overrides, tmp_path):
+    """Resumed at epoch 1 from the epoch-0 checkpoint, the first step of epoch 1 sees the state of an
+    uninterrupted run: Adam's moments, the LR after the milestone (x0.1), the numpy and Python RNG
+    states; the torch RNG is the checkpoint's (an uninterrupted run has drawn one DataLoader seed from it
+    by then: docs/training.md)."""
+    import random
+
+    import lightning as L
+
+    class Probe(L.Callback):
+        def __init__(self):
+            self.seen = None
+
+        def on_train_batch_start(self, trainer, module, batch, batch_idx):
+            if trainer.current_epoch == 1 and self.seen is None:
+                opt = trainer.optimizers[0]
+                self.seen = {
+                    "lr": opt.param_groups[0]["lr"],
+                    "exp_avg": [opt.state_dict()["state"][k]["exp_avg"].clone() for k in (0, 1)],
+                    "numpy": np.random.get_state()[1].copy(),
+                    "python": random.getstate(),
+                    "torch": torch.get_rng_state().clone(),
+                }
+
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    cfg = load_config("tiny-cpu", tiny_overrides + ["train.epochs=2", "train.milestones=[1]", "train.gamma=0.1"])
+    full, resumed = Probe(), Probe()
+    keep = ModelCheckpoint(dirpath=str(tmp_path / "ckpt"), save_top_k=-1, filename="e{epoch}")
+    train(cfg, tmp_path / "full", enable_progress_bar=False, callbacks=[full, keep], logger=False)
+    first = sorted((tmp_path / "ckpt").glob("*.ckpt"))[0]
+    assert torch.load(first, map_location="cpu", weights_only=True)["epoch"] == 0
+    train(cfg, tmp_path / "resumed", resume=str(first), enable_progress_bar=False, callbacks=[resumed], logger=False)
+    a, b = full.seen, resumed.seen
+    assert abs(a["lr"] - 0.1 * cfg.train.lr) < 1e-12 and b["lr"] == a["lr"]
+    for x, y in zip(a["exp_avg"], b["exp_avg"], strict=True):
+        assert x.abs().sum() > 0 and torch.equal(x, y)
+    assert np.array_equal(a["numpy"], b["numpy"]) and a["python"] == b["python"]
+    saved = torch.load(first, map_location="cpu", weights_only=True)[CHECKPOINT_KEY]["rng"]["torch"]
+    assert torch.equal(b["torch"], saved)
 
 
 def test_viz_prediction_panel(trained_run, tmp_path, capsys):

@@ -98,5 +98,40 @@ def test_reference_mode_reproduces_the_shifted_transform(nuscenes_rig):
 
 
 def test_config_grid_sizes_drive_the_targets():
-    cfg = load_config("tiny-cpu")
-    assert cfg.camplane.asl_grid().shape == (16, 48)
+    """The provider's targets follow the configured grids: a divider along ego x at y = 0 lands in the
+    BEV row of y = 0 and in CAM_FRONT's plane column of x_c = 0, for the tiny and a finer plane grid."""
+    import torch
+
+    from bimapper.gt.provider import GTProvider
+    from bimapper.rigs import load_rig
+
+    source = InMemoryMapSource(
+        "grid-test",
+        {
+            "road_segment": [box(-200, -200, 200, 200)],
+            "lane": [],
+            "ped_crossing": [],
+            "road_divider": [LineString([(-40, 0), (40, 0)])],
+            "lane_divider": [],
+        },
+    )
+    rig = load_rig("nuscenes-n015")
+    sample = {
+        "ego_pose": torch.eye(4, dtype=torch.float64),
+        "ego_T_cam": rig.ego_T_cam(),
+        "meta": {"map_id": "grid-test"},
+    }
+    front = rig.camera_names.index("CAM_FRONT")
+    for overrides, plane_shape in (
+        ([], (16, 48)),
+        (["camplane.ipm_shape=[128, 384]", "camplane.asl_shape=[32, 96]"], (32, 96)),
+    ):
+        cfg = load_config("tiny-cpu", overrides)
+        t = GTProvider(cfg, lambda _: source).compute(sample)
+        assert t["bev_index"].shape == (80, 160) and t["camplane"].shape == (6, 4, *plane_shape)
+        rows = np.flatnonzero((t["bev_index"] == 1).any(axis=1))
+        # y = 0 is row floor(15 / 0.375) = 40; a 5 px OpenCV line paints 5 + 2 rows around it
+        assert rows.tolist() == list(range(37, 44))
+        divider = t["camplane"][front, 1]  # (Xc, Zc): CAM_FRONT looks along ego x, so x_c = -y_ego
+        cols = np.flatnonzero(divider.sum(axis=1) > 0)
+        assert abs(cols.mean() - (plane_shape[0] - 1) / 2) <= 1.0

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from bimapper.bench.random_batch import random_batch
 from bimapper.config import load_config
 from bimapper.geometry import BEVGrid, CameraPlaneGrid, camplane_to_ego
 from bimapper.models import build_model
@@ -118,3 +119,27 @@ def test_merge_modes():
     merged = merge_to_ego(maps, grid, valid)
     assert merged.flatten().tolist() == [-1.0, 5.0, 0.0]  # valid max; 0 where none sees
     assert merge_to_ego(maps, grid, valid, "reference").flatten().tolist() == [0.0, 5.0, 0.0]  # max with zeros
+
+
+def test_forward_moves_lv_features_with_the_batch_extrinsics():
+    """Through ``forward``: turning the whole rig 180 degrees about ego z (same images) turns the LV ego
+    features 180 degrees on the symmetric grid; shifting it 1 mid-grid cell along x shifts them 1 column."""
+    cfg = load_config("tiny-cpu", ["model.name=lv_only", "model.aml.mode=off"])
+    model = build_model(cfg).eval()
+    batch = random_batch(cfg, 1, targets=False)
+    turn = torch.eye(4, dtype=batch["ego_T_cam"].dtype)
+    turn[0, 0] = turn[1, 1] = -1.0
+    shift = torch.eye(4, dtype=batch["ego_T_cam"].dtype)
+    shift[0, 3] = cfg.grid.build().scaled(2).res[0]  # one cell of the (Y/2, X/2) merge grid
+    with torch.no_grad():
+        base = model(batch)
+        turned = model({**batch, "ego_T_cam": turn @ batch["ego_T_cam"]})
+        shifted = model({**batch, "ego_T_cam": shift @ batch["ego_T_cam"]})
+    lv, seen = base["lv_bev"], base["lv_seen"]
+    assert not torch.allclose(lv, lv.flip(-1, -2), atol=1e-3)  # not symmetric by itself
+    assert torch.equal(turned["lv_seen"], seen.flip(-1, -2))
+    assert torch.allclose(turned["lv_bev"], lv.flip(-1, -2), atol=1e-5)
+    # ego x grows with the column: content seen at column j now appears at column j + 1
+    inner = seen[..., :-1] & shifted["lv_seen"][..., 1:]
+    assert inner.sum() > 1000
+    assert torch.allclose(shifted["lv_bev"][..., 1:][:, :, inner[0]], lv[..., :-1][:, :, inner[0]], atol=1e-4)

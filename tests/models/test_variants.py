@@ -48,12 +48,23 @@ def test_asl_teacher_output_is_a_probability():
     assert p.shape == (1, 1, 40, 80) and p.min() >= 0 and p.max() <= 1
 
 
-def test_fusion_concat_and_weights_change_the_output():
-    torch.manual_seed(0)
-    _, out_sum = _run()
-    torch.manual_seed(0)
-    _, out_lv0 = _run("model.fusion.lv_weight=0.0")
-    assert not torch.equal(out_sum["bev_logits"], out_lv0["bev_logits"])
+def test_lv_weight_zero_makes_bev_logits_blind_to_the_lv_input():
+    cfg = load_config("tiny-cpu", ["model.fusion.lv_weight=0.0"])
+    model = build_model(cfg).eval()
+    batch = random_batch(cfg, 1, targets=False)
+    other = dict(batch)  # the LV stream reads images_ipm when present; the GV stream never does
+    other["images_ipm"], other["intrinsics_ipm"] = torch.zeros_like(batch["images"]), batch["intrinsics"]
+    with torch.no_grad():
+        a, b = model(batch), model(other)
+    assert not torch.allclose(a["lv_bev"], b["lv_bev"])  # the LV input did change the LV features
+    assert torch.equal(a["bev_logits"], b["bev_logits"])
+    weighted = build_model(load_config("tiny-cpu")).eval()
+    weighted.load_state_dict(model.state_dict())
+    with torch.no_grad():
+        assert not torch.allclose(weighted(batch)["bev_logits"], weighted(other)["bev_logits"])
+
+
+def test_fusion_concat_doubles_the_merge_input():
     model, out = _run("model.fusion.mode=concat")
     assert model.merge[0].in_channels == 64 and out["bev_logits"].shape == (1, 4, 80, 160)
 

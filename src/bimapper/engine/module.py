@@ -135,9 +135,14 @@ class BiMapperTask(L.LightningModule):
         }
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
-        rng = checkpoint.get(CHECKPOINT_KEY, {}).get("rng")
-        if rng is not None:
-            _set_rng_state(rng)
+        # applied when the resumed epoch starts: Lightning draws from the global RNG while it sets up the
+        # data after restoring, which an uninterrupted run did before the checkpoint was taken
+        self._resume_rng = checkpoint.get(CHECKPOINT_KEY, {}).get("rng")
+
+    def on_train_epoch_start(self) -> None:
+        if getattr(self, "_resume_rng", None) is not None:
+            _set_rng_state(self._resume_rng)
+            self._resume_rng = None
 
     @classmethod
     def from_checkpoint(cls, path: str | Path, map_location: str = "cpu") -> BiMapperTask:
