@@ -27,6 +27,7 @@ from bimapper.cam2bev.labels import LabelGeometry
 from bimapper.cam2bev.palette import PALETTE
 from bimapper.config import Config, with_overrides
 from bimapper.errors import BimapperError, ConfigError
+from bimapper.geometry import FlatPose
 from bimapper.rigs import Rig
 from bimapper.synthetic.dataset import cached_town, scene_of
 from bimapper.synthetic.render import Renderer, polygon_contours
@@ -55,15 +56,13 @@ def _fill(image: np.ndarray, geoms, colour, to_pixel) -> None:
 
 def bev_label(town, global_T_ego: np.ndarray, t: float, geom: LabelGeometry) -> tuple[np.ndarray, np.ndarray]:
     """``(H, W, 3)`` palette label of the frame and ``(H, W)`` bool cells that block the view."""
-    yaw = math.atan2(global_T_ego[1, 0], global_T_ego[0, 0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    tx, ty = global_T_ego[0, 3], global_T_ego[1, 3]
+    flat = FlatPose.of(global_T_ego)
+    tx, ty = flat.tx, flat.ty
     r, (u0, v0) = geom.metres_per_pixel, geom.origin_uv
 
     def to_pixel(xy: np.ndarray) -> np.ndarray:  # global (X, Y) -> label pixel coordinates (centres at integers)
-        dx, dy = xy[:, 0] - tx, xy[:, 1] - ty
-        x, y = c * dx + s * dy, -s * dx + c * dy
-        return np.stack([x / r + u0 - 0.5, v0 - y / r - 0.5], 1)
+        ego = flat.to_ego(xy)
+        return np.stack([ego[:, 0] / r + u0 - 0.5, v0 - ego[:, 1] / r - 0.5], 1)
 
     h, w = geom.image_size_hw
     half = math.hypot(w * r, h * r) / 2 + 5

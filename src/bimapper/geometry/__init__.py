@@ -1,7 +1,8 @@
 """Geometry: small pure batched functions (frames and shapes in each docstring) and the grids.
 
 Every metre <-> pixel conversion of the project goes through :class:`BEVGrid` or
-:class:`CameraPlaneGrid`; see docs/conventions.md.
+:class:`CameraPlaneGrid` (torch and numpy faces, one rounding rule), and every yaw-only ego frame
+through :class:`FlatPose`; see docs/conventions.md.
 """
 
 from bimapper.geometry.camera import (
@@ -13,6 +14,7 @@ from bimapper.geometry.camera import (
     scale_intrinsics,
     unproject,
 )
+from bimapper.geometry.flat import FlatPose, yaw_of
 from bimapper.geometry.grids import BEVGrid, CameraPlaneGrid
 from bimapper.geometry.plane import (
     camplane_cells_to_ego,
@@ -37,6 +39,7 @@ __all__ = [
     "MIN_DEPTH",
     "BEVGrid",
     "CameraPlaneGrid",
+    "FlatPose",
     "apply_transform",
     "camplane_cells_to_ego",
     "camplane_to_ego",
@@ -57,4 +60,5 @@ __all__ = [
     "scale_intrinsics",
     "to_homogeneous",
     "unproject",
+    "yaw_of",
 ]

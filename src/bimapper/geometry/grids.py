@@ -3,7 +3,8 @@
 Both use the half-cell convention: cell ``j`` covers ``[min + j*res, min + (j+1)*res)`` and its
 centre is at ``min + (j + 0.5)*res``. Continuous pixel coordinates put integers at cell centres
 (as OpenCV and ``grid_sample(align_corners=False)``). These objects are the only place where
-metres are turned into pixels; everything else asks them.
+metres are turned into pixels (torch and numpy faces, one rounding rule: :data:`INDEX_DECIMALS`);
+everything else asks them.
 """
 
 from __future__ import annotations
@@ -12,13 +13,25 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import torch
 
 from bimapper.errors import ConfigError
 
-__all__ = ["BEVGrid", "CameraPlaneGrid"]
+__all__ = ["BEVGrid", "CameraPlaneGrid", "INDEX_DECIMALS"]
 
 _EXTENT_TOL = 1e-4  # allowed mismatch of round(extent / res) * res against the extent, in cells
+
+INDEX_DECIMALS = 6
+"""Metres -> cell index is ``floor(round((v - min) / res, 6))``, in numpy and torch alike: the quotient
+is rounded to 1e-6 cell first, so coordinates that differ only by floating-point noise (1e-14 m, e.g.
+the same curb from two different polygon unions, or 15 / 0.15 = 99.99999... in float32) land in the
+same cell."""
+
+
+def _axis_centres(lo: float, res: float, n: int) -> np.ndarray:
+    """``(n,)`` float64 cell centres ``lo + (j + 0.5) res`` of one axis."""
+    return lo + (np.arange(n, dtype=np.float64) + 0.5) * res
 
 
 def _cells(lo: float, hi: float, res: float, name: str) -> int:
@@ -105,6 +118,11 @@ class BEVGrid:
             raise ConfigError(f"{what}: sides {self.ny} x {self.nx} must be divisible by {k}")
 
     # ---- coordinates ---------------------------------------------------------------------
+    def axis_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(X,)`` and ``(Y,)`` float64 numpy: ego x of every column centre, ego y of every row centre."""
+        (x0, _, rx), (y0, _, ry) = self.xbound, self.ybound
+        return _axis_centres(x0, rx, self.nx), _axis_centres(y0, ry, self.ny)
+
     def cell_centres(
         self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None
     ) -> torch.Tensor:
@@ -116,17 +134,22 @@ class BEVGrid:
         return torch.stack([xx, yy], dim=-1)
 
     def metres_to_index(self, xy: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Ego (x, y) ``(..., 2)`` -> integer (col, row) ``(..., 2)`` = floor((v - min) / res), and
-        ``(...,)`` bool inside the grid.
-
-        Computed in float64 whatever the input dtype: in float32, (0 + 15) / 0.15 is 99.99999 and a
-        point on a cell edge would land one cell low.
-        """
+        """Ego (x, y) ``(..., 2)`` -> integer (col, row) ``(..., 2)`` by the :data:`INDEX_DECIMALS` rule, and
+        ``(...,)`` bool inside the grid. Computed in float64 whatever the input dtype."""
         xy = xy.double()
         origin = xy.new_tensor([self.xbound[0], self.ybound[0]])
-        index = torch.floor((xy - origin) / xy.new_tensor(self.res)).long()
-        inside = (index[..., 0] >= 0) & (index[..., 0] < self.nx) & (index[..., 1] >= 0) & (index[..., 1] < self.ny)
-        return index, inside
+        index = torch.floor(torch.round((xy - origin) / xy.new_tensor(self.res), decimals=INDEX_DECIMALS)).long()
+        return index, self._inside(index)
+
+    def metres_to_index_np(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`metres_to_index` for numpy: ego (x, y) ``(..., 2)`` -> int32 (col, row) and bool inside."""
+        origin = np.array([self.xbound[0], self.ybound[0]])
+        q = (np.asarray(xy, np.float64) - origin) / np.array(self.res)
+        index = np.floor(np.round(q, INDEX_DECIMALS)).astype(np.int32)
+        return index, self._inside(index)
+
+    def _inside(self, index):
+        return (index[..., 0] >= 0) & (index[..., 0] < self.nx) & (index[..., 1] >= 0) & (index[..., 1] < self.ny)
 
     def index_to_metres(self, colrow: torch.Tensor, dtype: torch.dtype = torch.float32) -> torch.Tensor:
         """Integer or continuous (col, row) ``(..., 2)`` -> ego (x, y) ``(..., 2)``; integers give cell centres."""
@@ -195,6 +218,11 @@ class CameraPlaneGrid:
     def with_shape(self, shape: tuple[int, int]) -> CameraPlaneGrid:
         """The same plane and extent rasterised with ``shape = (Xc, Zc)`` cells."""
         return CameraPlaneGrid(self.height, self.xbound, self.zbound, tuple(shape))
+
+    def axis_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Xc,)`` and ``(Zc,)`` float64 numpy: x_c of every row centre, z_c of every column centre."""
+        rx, rz = self.res
+        return _axis_centres(self.xbound[0], rx, self.shape[0]), _axis_centres(self.zbound[0], rz, self.shape[1])
 
     def cell_centres(
         self, dtype: torch.dtype = torch.float32, device: torch.device | str | None = None

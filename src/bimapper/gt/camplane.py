@@ -14,14 +14,11 @@ sampling of the ego BEV raster at ``R (p + t)``, zero outside the raster.
 
 from __future__ import annotations
 
-import functools
-import math
-
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from bimapper.geometry import BEVGrid, CameraPlaneGrid, camplane_to_ego
+from bimapper.geometry import BEVGrid, CameraPlaneGrid, FlatPose, camplane_to_ego
 from bimapper.gt.raster import rasterise
 from bimapper.gt.vectors import MapVectorizer
 
@@ -30,22 +27,34 @@ __all__ = ["camplane_gt", "reference_camplane_gt", "QUERY_MARGIN_M"]
 QUERY_MARGIN_M = 2.0
 
 
-@functools.lru_cache(maxsize=32)
+_LOOKUPS: dict[tuple, tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]] = {}
+_LOOKUPS_MAX = 32  # calibrations kept (a dataset split has a handful; synthetic scenes jitter theirs)
+
+
 def _plane_lookup(
-    e_bytes: bytes, n: int, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
+    e: torch.Tensor, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
 ) -> tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """Per calibration (pose-independent, so cached): the footprint raster's grid (on the BEV grid's
-    lattice, covering every plane with margin), the flat raster index of every fine plane sample
-    ``(N, Xc, Zc, S)`` (a cell's S = supersample^2 samples), and the ego x and y ``(N, Xc, Zc)`` of each
-    cell's validity sample."""
-    e = torch.from_numpy(np.frombuffer(e_bytes, np.float64).reshape(n, 4, 4).copy())
+    """Per calibration ``e (N, 4, 4)`` float64 (pose-independent, so cached by its bytes): the footprint
+    raster's grid (on the BEV grid's lattice, covering every plane with margin), the flat raster index
+    of every fine plane sample ``(N, Xc, Zc, S)`` (a cell's S = supersample^2 samples), and the ego x
+    and y ``(N, Xc, Zc)`` of each cell's validity sample."""
+    key = (e.numpy().tobytes(), len(e), plane, supersample, bev)
+    if key not in _LOOKUPS:
+        if len(_LOOKUPS) >= _LOOKUPS_MAX:
+            _LOOKUPS.pop(next(iter(_LOOKUPS)))
+        _LOOKUPS[key] = _compute_plane_lookup(e, plane, supersample, bev)
+    return _LOOKUPS[key]
+
+
+def _compute_plane_lookup(
+    e: torch.Tensor, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
+) -> tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]:
+    n = len(e)
     fine = plane.with_shape((plane.shape[0] * supersample, plane.shape[1] * supersample))
     # plane -> ego is affine per camera: xy = o + x_c ex + z_c ez, from the one mapping function
     basis = camplane_to_ego(torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], dtype=torch.float64), fine.height, e)
     o, ex, ez = (basis[:, 0]).numpy(), (basis[:, 1] - basis[:, 0]).numpy(), (basis[:, 2] - basis[:, 0]).numpy()
-    rx, rz = fine.res
-    xs = fine.xbound[0] + (np.arange(fine.shape[0]) + 0.5) * rx  # (Xf,) cell-centre x_c
-    zs = fine.zbound[0] + (np.arange(fine.shape[1]) + 0.5) * rz  # (Zf,) cell-centre z_c
+    xs, zs = fine.axis_centres()  # (Xf,) cell-centre x_c, (Zf,) cell-centre z_c
     g = (
         o[:, None, None, :]
         + ex[:, None, None, :] * xs[None, :, None, None]
@@ -75,7 +84,7 @@ def _plane_lookup(
 def camplane_gt(
     vectorizer: MapVectorizer,
     global_T_ego: np.ndarray,
-    ego_T_cam: np.ndarray,
+    ego_T_cam: torch.Tensor,
     plane: CameraPlaneGrid,
     bev: BEVGrid,
     thickness: int = 5,
@@ -90,17 +99,18 @@ def camplane_gt(
     samples then read it.
 
     Args:
-        ego_T_cam: ``(N, 4, 4)`` the sample's extrinsics.
+        global_T_ego: ``(4, 4)`` float64 numpy, the sample's pose (only its yaw-only part is used).
+        ego_T_cam: ``(N, 4, 4)`` the sample's extrinsics (a tensor of any float dtype; used in float64).
         plane: the ASL grid (its shape is the output shape).
         bev: the BEV grid whose lattice and line width (``thickness`` px) the planes share.
     """
-    e = np.ascontiguousarray(ego_T_cam, np.float64)
-    grid, samples, centres = _plane_lookup(e.tobytes(), len(e), plane, supersample, bev)
+    e = torch.as_tensor(ego_T_cam).to(torch.float64).contiguous()
+    grid, samples, centres = _plane_lookup(e, plane, supersample, bev)
     vectors = vectorizer.vectors(global_T_ego, grid.extent)
     index, _ = rasterise(vectors, grid, thickness, num_classes, instances=False)
     cover = _coverage(index, samples, num_classes)
     xmin, ymin, xmax, ymax = vectorizer.source.bounds
-    gx, gy = _to_global(centres, global_T_ego)
+    gx, gy = FlatPose.of(global_T_ego).to_global(*centres)
     valid = (gx >= xmin) & (gx <= xmax) & (gy >= ymin) & (gy <= ymax)
     return cover, valid
 
@@ -125,16 +135,8 @@ def _coverage(index: np.ndarray, samples: np.ndarray, k: int) -> np.ndarray:
     return counts.astype(np.float32) / np.float32(s)
 
 
-def _to_global(xy: tuple[np.ndarray, np.ndarray], global_T_ego: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Yaw-only ego (x, y) -> global (x, y)."""
-    yaw = math.atan2(global_T_ego[1, 0], global_T_ego[0, 0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    x, y = xy
-    return c * x - s * y + global_T_ego[0, 3], s * x + c * y + global_T_ego[1, 3]
-
-
 def reference_camplane_gt(
-    bev_onehot: np.ndarray, ego_T_cam: np.ndarray, plane: CameraPlaneGrid, bev: BEVGrid
+    bev_onehot: np.ndarray, ego_T_cam: torch.Tensor, plane: CameraPlaneGrid, bev: BEVGrid
 ) -> tuple[np.ndarray, np.ndarray]:
     """The released code's camera-plane GT (a known bug, for comparison only).
 

@@ -32,14 +32,18 @@ from bimapper.maps import MapSource
 
 __all__ = ["GTProvider", "WithGT", "GT_VERSION"]
 
-GT_VERSION = 2  # bump when the ground-truth code changes what it produces
+GT_VERSION = 3  # bump when the ground-truth code changes what it produces
+
+
+def _tensor(value: torch.Tensor) -> torch.Tensor:
+    """A sample tensor (the batch schema's one representation); anything else is a schema error."""
+    if not isinstance(value, torch.Tensor):
+        raise BatchError(f"ground truth expects the sample's tensors (batch schema), got {type(value).__name__}")
+    return value
 
 
 def _array(value: torch.Tensor) -> np.ndarray:
-    """A sample tensor (the batch schema's one representation) as numpy; anything else is a schema error."""
-    if not isinstance(value, torch.Tensor):
-        raise BatchError(f"ground truth expects the sample's tensors (batch schema), got {type(value).__name__}")
-    return value.numpy()
+    return _tensor(value).numpy()
 
 
 class GTProvider:
@@ -93,7 +97,7 @@ class GTProvider:
     def compute(self, sample: Mapping[str, Any]) -> dict[str, np.ndarray]:
         """Targets of one sample, computed: ``bev_index``, ``instances``, ``camplane``, ``camplane_valid``."""
         pose = _array(sample["ego_pose"]).astype(np.float64)
-        ego_T_cam = _array(sample["ego_T_cam"]).astype(np.float64)
+        ego_T_cam = _tensor(sample["ego_T_cam"]).to(torch.float64)
         mv = self.vectorizer(sample["meta"]["map_id"])
         index, instances = rasterise(
             mv.vectors(pose, self.grid.extent), self.grid, self.cfg.gt.line_width, self.num_classes

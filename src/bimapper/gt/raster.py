@@ -15,26 +15,17 @@ import numpy as np
 from bimapper.geometry import BEVGrid
 from bimapper.gt.vectors import MapVector
 
-__all__ = ["rasterise", "one_hot", "PRIORITY", "pixel_coords"]
+__all__ = ["rasterise", "one_hot", "PRIORITY"]
 
 PRIORITY = (3, 2, 1)  # boundary > ped_crossing > divider (class channels)
 
 
-def pixel_coords(points: np.ndarray, grid: BEVGrid) -> np.ndarray:
-    """Ego metres ``(P, 2)`` -> integer (col, row) ``floor((v - min) / res)`` as int32 ``(P, 2)``.
-
-    The quotient is rounded to 1e-6 px first, so coordinates that differ only by floating-point noise
-    (1e-14 m, e.g. the same curb from two different polygon unions) always land in the same pixel.
-    """
-    origin = np.array([grid.xbound[0], grid.ybound[0]])
-    return np.floor(np.round((points - origin) / np.array(grid.res), 6)).astype(np.int32)
-
-
 def _class_pixels(vectors: list[MapVector], grid: BEVGrid) -> dict[int, tuple[list[np.ndarray], list[int]]]:
-    """Class -> (pixel polylines, instance ids), with one ``pixel_coords`` call for all points."""
+    """Class -> (pixel polylines, instance ids), with one metres -> pixel call for all points (the grid's
+    rule, :data:`bimapper.geometry.grids.INDEX_DECIMALS`)."""
     if not vectors:
         return {}
-    pix = pixel_coords(np.concatenate([v.points for v in vectors]), grid)
+    pix, _ = grid.metres_to_index_np(np.concatenate([v.points for v in vectors]))
     parts = np.split(pix, np.cumsum([len(v.points) for v in vectors])[:-1])
     out: dict[int, tuple[list[np.ndarray], list[int]]] = {}
     for v, p in zip(vectors, parts, strict=True):

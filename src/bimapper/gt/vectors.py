@@ -17,7 +17,6 @@ ignored), as HDMapNet does.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,9 +26,10 @@ from shapely.geometry import LineString, Polygon, box
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import linemerge, unary_union
 
+from bimapper.geometry import FlatPose
 from bimapper.maps import MapSource
 
-__all__ = ["MapVector", "MapVectorizer", "ScanVectorizer", "resample_line", "yaw_of", "GT_CLASSES", "BOUNDARY_SHRINK_M"]
+__all__ = ["MapVector", "MapVectorizer", "ScanVectorizer", "resample_line", "GT_CLASSES", "BOUNDARY_SHRINK_M"]
 
 GT_CLASSES = ("divider", "ped_crossing", "boundary")  # channels 1, 2, 3 of the nuscenes-map class set
 BOUNDARY_SHRINK_M = 0.2
@@ -44,11 +44,6 @@ class MapVector:
     cls: int
     points: np.ndarray
     instance: int
-
-
-def yaw_of(global_T_ego: np.ndarray) -> float:
-    """Yaw of a pose (rotation about global z of the ego x axis), radians."""
-    return math.atan2(global_T_ego[1, 0], global_T_ego[0, 0])
 
 
 def resample_line(line: LineString, step: float = 1.0) -> np.ndarray:
@@ -202,20 +197,13 @@ class MapVectorizer:
     def patch(self, global_T_ego: np.ndarray, extent: tuple[float, float, float, float]) -> Polygon:
         """The extent ``(xmin, xmax, ymin, ymax)`` of the yaw-only ego frame as a global polygon."""
         xmin, xmax, ymin, ymax = extent
-        yaw = yaw_of(global_T_ego)
-        c, s = math.cos(yaw), math.sin(yaw)
-        tx, ty = float(global_T_ego[0, 3]), float(global_T_ego[1, 3])
-        return affine_transform(box(xmin, ymin, xmax, ymax), [c, -s, s, c, tx, ty])
+        return affine_transform(box(xmin, ymin, xmax, ymax), FlatPose.of(global_T_ego).to_global_affine())
 
     def vectors(
         self, global_T_ego: np.ndarray, extent: tuple[float, float, float, float], step: float = 1.0
     ) -> list[MapVector]:
         """All vectors of the extent ``(xmin, xmax, ymin, ymax)`` (ego metres) around the pose."""
-        yaw = yaw_of(global_T_ego)
-        c, s = math.cos(yaw), math.sin(yaw)
-        tx, ty = float(global_T_ego[0, 3]), float(global_T_ego[1, 3])
-        # global -> ego (yaw only): R(-yaw) (p - t)
-        to_ego = [c, s, -s, c, -(c * tx + s * ty), -(-s * tx + c * ty)]
+        to_ego = FlatPose.of(global_T_ego).to_ego_affine()  # global -> ego (yaw only): R(-yaw) (p - t)
         xmin, xmax, ymin, ymax = extent
         region = box(xmin, ymin, xmax, ymax)
         inner = box(

@@ -14,8 +14,8 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from bimapper.data.classes import ClassSet  # noqa: E402
-from bimapper.geometry import BEVGrid, CameraPlaneGrid, apply_transform, invert_transform, project  # noqa: E402
-from bimapper.gt.vectors import MapVector, yaw_of  # noqa: E402
+from bimapper.geometry import BEVGrid, CameraPlaneGrid, FlatPose, apply_transform, invert_transform, project  # noqa: E402
+from bimapper.gt.vectors import MapVector  # noqa: E402
 from bimapper.viz.figures import save_figure  # noqa: E402
 
 
@@ -29,22 +29,14 @@ def colour_index(index: np.ndarray, classes: ClassSet, invalid: np.ndarray | Non
 
 def _vectors_in_camera(vectors: list[MapVector], pose: np.ndarray, ego_T_cam: np.ndarray, k: np.ndarray):
     """Each vector's points (yaw-only ego frame, z = 0) as pixels of one camera, split where invalid."""
-    yaw = yaw_of(pose)
-    c, s = math.cos(yaw), math.sin(yaw)
+    flat = FlatPose.of(pose)
     cam_T_global = invert_transform(torch.from_numpy(pose @ ego_T_cam))
     for v in vectors:
         dense = np.concatenate(
             [np.linspace(a, b, 5, endpoint=False) for a, b in zip(v.points[:-1], v.points[1:], strict=True)]
             + [v.points[-1:]]
         )
-        g = np.stack(
-            [
-                c * dense[:, 0] - s * dense[:, 1] + pose[0, 3],
-                s * dense[:, 0] + c * dense[:, 1] + pose[1, 3],
-                np.zeros(len(dense)),
-            ],
-            -1,
-        )
+        g = np.stack([*flat.to_global(dense[:, 0], dense[:, 1]), np.zeros(len(dense))], -1)
         pix, valid = project(apply_transform(cam_T_global, torch.from_numpy(g)), torch.from_numpy(k))
         yield v.cls, pix.numpy(), valid.numpy()
 

@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from shapely.plotting import plot_polygon  # noqa: E402
 
+from bimapper.geometry import FlatPose  # noqa: E402
 from bimapper.synthetic.town import Town  # noqa: E402
 from bimapper.viz.figures import save_figure  # noqa: E402
 
@@ -41,14 +42,8 @@ def plot_synthetic_sample(sample: dict, town: Town, path: str | Path, half: floa
         ax.set_title(names[i], fontsize=8)
         ax.axis("off")
     ax = fig.add_subplot(grid[:, cols:])
-    pose = np.asarray(sample["ego_pose"], np.float64)
-    yaw = math.atan2(pose[1, 0], pose[0, 0])
-    ex, ey = pose[0, 3], pose[1, 3]
-    c, s = math.cos(-yaw), math.sin(-yaw)
-
-    def to_ego(xy: np.ndarray) -> np.ndarray:
-        d = xy - (ex, ey)
-        return np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]], -1)
+    flat = FlatPose.of(np.asarray(sample["ego_pose"], np.float64))
+    to_ego, ex, ey = flat.to_ego, flat.tx, flat.ty
 
     from shapely import transform
 
