@@ -1,5 +1,6 @@
-"""nuScenes through the official devkit: start-up checks, the map source, the dataset, and the
-nuScenes-format export of the synthetic world (docs/nuscenes.md)."""
+"""nuScenes through the official devkit: start-up checks, the map source and the dataset
+(docs/nuscenes.md). The nuScenes-format export of the synthetic world lives in
+:mod:`bimapper.synthetic.export.nuscenes`."""
 
 from bimapper.nuscenes.checks import MAP_NAMES, check_dataroot, check_map_expansion
 from bimapper.nuscenes.maps import NuScenesMapSource, nuscenes_map

@@ -19,7 +19,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("export-cam2bev", "Write synthetic-world train/val scenes in the Cam2BEV 1_FRLR layout", _arguments)
 def run(args: argparse.Namespace) -> int:
-    from bimapper.cam2bev.export import export_cam2bev
+    from bimapper.synthetic.export.cam2bev import export_cam2bev
 
     cfg = config_from_args(args)
     overrides = [

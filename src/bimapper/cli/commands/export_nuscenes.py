@@ -6,8 +6,6 @@ import argparse
 
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
 from bimapper.cli.registry import command
-from bimapper.config import with_overrides
-from bimapper.nuscenes.export import EXPORT_SCENES, export_nuscenes
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,20 +22,10 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("export-nuscenes", "Write synthetic-world train/val scenes as a nuScenes v1.0-mini dataset", _arguments)
 def run(args: argparse.Namespace) -> int:
-    cfg = config_from_args(args)
-    sc = cfg.data.synthetic
-    train = args.train_scenes if args.train_scenes is not None else min(sc.scenes["train"], len(EXPORT_SCENES["train"]))
-    val = args.val_scenes if args.val_scenes is not None else min(sc.scenes["val"], len(EXPORT_SCENES["val"]))
-    towns = args.train_towns if args.train_towns is not None else min(sc.towns["train"], 3)
-    overrides = [
-        f"data.synthetic.scenes.train={train}",
-        f"data.synthetic.scenes.val={val}",
-        f"data.synthetic.towns.train={towns}",
-        f"data.synthetic.towns.val={min(sc.towns['val'], 1)}",
-    ]
-    if args.frames is not None:
-        overrides.append(f"data.synthetic.frames={args.frames}")
-    info = export_nuscenes(with_overrides(cfg, overrides), args.out, quality=args.quality)
+    from bimapper.synthetic.export.nuscenes import export_config, export_nuscenes
+
+    cfg = export_config(config_from_args(args), args.train_scenes, args.val_scenes, args.train_towns, args.frames)
+    info = export_nuscenes(cfg, args.out, quality=args.quality)
     towns_text = ", ".join(f"{k} = {v}" for k, v in info["towns"].items())
     print(f"wrote {len(info['scenes'])} scenes ({info['version']}) to {args.out}; maps: {towns_text}")
     print(

@@ -1,5 +1,10 @@
 """Write synthetic-world splits as a nuScenes-format dataset that the official devkit loads.
 
+Three steps: :func:`plan_export` decides what is exported (scenes and their nuScenes names, towns and
+their map locations, the coordinate offset) and refuses what the devkit cannot load;
+``_Tables`` builds the devkit's table rows scene by scene; ``_SampleFiles`` writes the camera JPEGs
+and LIDAR files. :func:`export_nuscenes` runs them and writes the maps and the tables.
+
 Layout under ``out`` (docs/nuscenes.md)::
 
     v1.0-mini/*.json                       the 13 devkit tables
@@ -21,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,11 +40,13 @@ from tqdm import tqdm
 from bimapper.config import Config, config_to_yaml, with_overrides
 from bimapper.errors import ConfigError
 from bimapper.geometry import rotation_to_quaternion
+from bimapper.maps import MapSource
 from bimapper.nuscenes.checks import MAP_NAMES
-from bimapper.synthetic.dataset import render_sample, scene_of
+from bimapper.synthetic.dataset import render_sample, scene_of, synthetic_map
+from bimapper.synthetic.scene import Scene
 from bimapper.synthetic.town import town_map_id
 
-__all__ = ["export_nuscenes", "EXPORT_SCENES", "VERSION"]
+__all__ = ["EXPORT_SCENES", "VERSION", "ExportPlan", "export_config", "export_nuscenes", "plan_export"]
 
 VERSION = "v1.0-mini"
 EXPORT_SCENES = {
@@ -168,15 +176,71 @@ def _write_map(source, offset: np.ndarray, name: str, out: Path) -> tuple[list[f
     return canvas, filename
 
 
-def export_nuscenes(
-    cfg: Config, out: str | Path, splits: tuple[str, ...] = ("train", "val"), quality: int = 95
-) -> dict:
-    """Export ``splits`` of the synthetic world of ``cfg`` to ``out``; returns the export description."""
+TABLES = (
+    "category",
+    "attribute",
+    "instance",
+    "sample_annotation",
+    "sensor",
+    "calibrated_sensor",
+    "ego_pose",
+    "log",
+    "scene",
+    "sample",
+    "sample_data",
+    "map",
+)
+
+
+def export_config(
+    cfg: Config,
+    train_scenes: int | None = None,
+    val_scenes: int | None = None,
+    train_towns: int | None = None,
+    frames: int | None = None,
+) -> Config:
+    """``cfg`` cut to what one export can hold (at most 8 train and 2 val scenes, 3 train towns and 1
+    val town by default; explicit counts are taken as given and checked by :func:`plan_export`)."""
+    sc = cfg.data.synthetic
+    train = train_scenes if train_scenes is not None else min(sc.scenes["train"], len(EXPORT_SCENES["train"]))
+    val = val_scenes if val_scenes is not None else min(sc.scenes["val"], len(EXPORT_SCENES["val"]))
+    towns = train_towns if train_towns is not None else min(sc.towns["train"], 3)
+    overrides = [
+        f"data.synthetic.scenes.train={train}",
+        f"data.synthetic.scenes.val={val}",
+        f"data.synthetic.towns.train={towns}",
+        f"data.synthetic.towns.val={min(sc.towns['val'], 1)}",
+    ]
+    if frames is not None:
+        overrides.append(f"data.synthetic.frames={frames}")
+    return with_overrides(cfg, overrides)
+
+
+@dataclass(frozen=True)
+class ExportPlan:
+    """What one export holds: ``scenes`` as (split, synthetic scene, nuScenes scene name), the towns
+    (split, town index) with their devkit ``location`` and map ``sources``, the ``offset`` that makes
+    every map coordinate positive, the camera channels, and ``native`` (``cfg`` rendering at the rig's
+    own image size, without caches)."""
+
+    cfg: Config
+    native: Config
+    scenes: list[tuple[str, int, str]]
+    towns: list[tuple[str, int]]
+    location: dict[tuple[str, int], str]
+    sources: dict[tuple[str, int], MapSource]
+    offset: np.ndarray
+    cameras: list[str]
+
+
+def plan_export(cfg: Config, splits: tuple[str, ...] = ("train", "val")) -> ExportPlan:
+    """Decide what :func:`export_nuscenes` writes; ConfigError naming the key for what the devkit
+    cannot load (another dataset, more scenes than nuScenes-mini names, more than 4 towns, non-nuScenes
+    camera channels)."""
     if cfg.data.dataset != "synthetic":
         raise ConfigError(f"data.dataset: export-nuscenes exports the synthetic world, not '{cfg.data.dataset}'")
-    out = Path(out)
     sc = cfg.data.synthetic
-    plan: list[tuple[str, int, str]] = []  # (split, scene, nuScenes scene name)
+    scenes: list[tuple[str, int, str]] = []
     for split in splits:
         if split not in EXPORT_SCENES:
             raise ConfigError(f"export-nuscenes: split '{split}' has no nuScenes-mini counterpart (train, val)")
@@ -186,21 +250,17 @@ def export_nuscenes(
                 f"data.synthetic.scenes.{split}: {sc.scenes[split]} scenes, but nuScenes-mini has only "
                 f"{len(names)} {split} scene names ({', '.join(names)})"
             )
-        plan += [(split, s, names[s]) for s in range(sc.scenes[split])]
-    towns = sorted({(split, scene_of(cfg, split, s).town_index) for split, s, _ in plan})
+        scenes += [(split, s, names[s]) for s in range(sc.scenes[split])]
+    towns = sorted({(split, scene_of(cfg, split, s).town_index) for split, s, _ in scenes})
     if len(towns) > len(MAP_NAMES):
         raise ConfigError(
             f"data.synthetic.towns: the export uses {len(towns)} towns, the devkit knows only "
             f"{len(MAP_NAMES)} map names; lower data.synthetic.towns (train + val <= 4)"
         )
-    location = {t: MAP_NAMES[i] for i, t in enumerate(towns)}
-    from bimapper.synthetic.dataset import synthetic_map
-
     sources = {t: synthetic_map(town_map_id(cfg.seed, *t)) for t in towns}
     lo = np.min([s.bounds[:2] for s in sources.values()], axis=0)
     offset = np.array([max(0.0, math.ceil(50.0 - lo[0])), max(0.0, math.ceil(50.0 - lo[1])), 0.0])
-
-    rig = scene_of(cfg, *plan[0][:2]).rig
+    rig = scene_of(cfg, *scenes[0][:2]).rig
     cams = list(rig.camera_names)
     if any(not c.startswith("CAM_") for c in cams):
         raise ConfigError(f"data.rig: export-nuscenes needs nuScenes camera channels (CAM_*), got {cams}")
@@ -212,53 +272,55 @@ def export_nuscenes(
             "data.synthetic.cache=null",
         ],
     )
-    t: dict[str, list] = {
-        k: []
-        for k in (
-            "category",
-            "attribute",
-            "instance",
-            "sample_annotation",
-            "sensor",
-            "calibrated_sensor",
-            "ego_pose",
-            "log",
-            "scene",
-            "sample",
-            "sample_data",
-            "map",
-        )
-    }
-    t["visibility"] = [
-        {"token": str(i + 1), "level": lv, "description": f"visibility of whole object is {lv}"}
-        for i, lv in enumerate(("v0-40", "v40-60", "v60-80", "v80-100"))
-    ]
-    for ch in (*cams, _LIDAR):
-        t["sensor"].append(
-            {"token": _token("sensor", ch), "channel": ch, "modality": "lidar" if ch == _LIDAR else "camera"}
-        )
-    log_of_town: dict[tuple[str, int], list[str]] = {k: [] for k in towns}
-    for ch in (*cams, _LIDAR):
-        (out / "samples" / ch).mkdir(parents=True, exist_ok=True)
-    (out / VERSION).mkdir(parents=True, exist_ok=True)
+    location = {t: MAP_NAMES[i] for i, t in enumerate(towns)}
+    return ExportPlan(cfg, native, scenes, towns, location, sources, offset, cams)
 
-    bar = tqdm(total=len(plan) * sc.frames, desc="export-nuscenes", unit="sample")
-    for split, s, scene_name in plan:
-        scene = scene_of(cfg, split, s)
-        town = (split, scene.town_index)
-        logfile = f"n015-synth-{cfg.seed}-{split}-{s:04d}"
-        log_token = _token("log", split, s)
-        log_of_town[town].append(log_token)
-        t["log"].append(
-            {
-                "token": log_token,
-                "logfile": logfile,
-                "vehicle": "n015",
-                "date_captured": "2018-07-24",
-                "location": location[town],
-            }
-        )
-        cs_token = {}
+
+class _SampleFiles:
+    """Writes one keyframe's sensor files under ``out/samples/<channel>/`` as nuScenes names them."""
+
+    def __init__(self, out: Path, channels: list[str], quality: int) -> None:
+        self.out, self.quality = out, quality
+        for ch in channels:
+            (out / "samples" / ch).mkdir(parents=True, exist_ok=True)
+
+    def lidar(self, logfile: str, us: int) -> tuple[str, str, int, int]:
+        """A zero-point sweep (the ego pose lives there); returns (filename, format, height, width)."""
+        filename = f"samples/{_LIDAR}/{logfile}__{_LIDAR}__{us}.pcd.bin"
+        (self.out / filename).write_bytes(b"")
+        return filename, "pcd", 0, 0
+
+    def camera(self, ch: str, logfile: str, us: int, rgb_chw: np.ndarray) -> tuple[str, str, int, int]:
+        """A camera JPEG from ``(3, H, W)`` RGB; returns (filename, format, height, width)."""
+        filename = f"samples/{ch}/{logfile}__{ch}__{us}.jpg"
+        bgr = cv2.cvtColor(rgb_chw.transpose(1, 2, 0), cv2.COLOR_RGB2BGR)
+        cv2.imwrite(str(self.out / filename), bgr, [cv2.IMWRITE_JPEG_QUALITY, self.quality])
+        return filename, "jpg", *bgr.shape[:2]
+
+
+@dataclass
+class _Tables:
+    """The devkit's table rows, built scene by scene (``tables[name]`` is the list of one JSON file)."""
+
+    plan: ExportPlan
+    tables: dict[str, list] = field(default_factory=dict)
+    log_of_town: dict[tuple[str, int], list[str]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        t = self.tables = {k: [] for k in TABLES}
+        t["visibility"] = [
+            {"token": str(i + 1), "level": lv, "description": f"visibility of whole object is {lv}"}
+            for i, lv in enumerate(("v0-40", "v40-60", "v60-80", "v80-100"))
+        ]
+        for ch in (*self.plan.cameras, _LIDAR):
+            t["sensor"].append(
+                {"token": _token("sensor", ch), "channel": ch, "modality": "lidar" if ch == _LIDAR else "camera"}
+            )
+        self.log_of_town = {k: [] for k in self.plan.towns}
+
+    def _calibration(self, split: str, s: int, scene: Scene) -> dict[str, str]:
+        """Calibrated-sensor rows of a scene's cameras and LIDAR; returns channel -> row token."""
+        t, cs_token = self.tables, {}
         for cam in scene.rig.cameras:
             rot, trans = _rot_trans(cam.ego_T_cam)
             cs_token[cam.name] = _token("cs", split, s, cam.name)
@@ -281,14 +343,34 @@ def export_nuscenes(
                 "camera_intrinsic": [],
             }
         )
+        return cs_token
+
+    def add_scene(self, split: str, s: int, scene_name: str, files: _SampleFiles, progress=None) -> None:
+        """Render scene ``s`` of ``split`` and add its log, calibration, samples, poses and sample data."""
+        plan, t, frames = self.plan, self.tables, self.plan.cfg.data.synthetic.frames
+        scene = scene_of(plan.cfg, split, s)
+        town = (split, scene.town_index)
+        logfile = f"n015-synth-{plan.cfg.seed}-{split}-{s:04d}"
+        log_token = _token("log", split, s)
+        self.log_of_town[town].append(log_token)
+        t["log"].append(
+            {
+                "token": log_token,
+                "logfile": logfile,
+                "vehicle": "n015",
+                "date_captured": "2018-07-24",
+                "location": plan.location[town],
+            }
+        )
+        cs_token = self._calibration(split, s, scene)
         scene_token = _token("scene", split, s)
-        sample_tokens = [_token("sample", split, s, f) for f in range(sc.frames)]
+        sample_tokens = [_token("sample", split, s, f) for f in range(frames)]
         last_sd: dict[str, str] = {}
-        for f in range(sc.frames):
-            raw = render_sample(native, split, s, f)
+        for f in range(frames):
+            raw = render_sample(plan.native, split, s, f)
             us = _T0 + s * 100_000_000 + int(round(float(scene.times[f]) * 1e6))
             pose = raw["ego_pose"].copy()
-            pose[:3, 3] += offset
+            pose[:3, 3] += plan.offset
             rot, trans = _rot_trans(pose)
             t["sample"].append(
                 {
@@ -296,23 +378,17 @@ def export_nuscenes(
                     "timestamp": us,
                     "scene_token": scene_token,
                     "prev": sample_tokens[f - 1] if f else "",
-                    "next": sample_tokens[f + 1] if f + 1 < sc.frames else "",
+                    "next": sample_tokens[f + 1] if f + 1 < frames else "",
                 }
             )
-            for i, ch in enumerate((*cams, _LIDAR)):
+            for i, ch in enumerate((*plan.cameras, _LIDAR)):
                 sd_token = _token("sd", split, s, f, ch)
                 ep_token = _token("ep", split, s, f, ch)
                 t["ego_pose"].append({"token": ep_token, "timestamp": us, "rotation": rot, "translation": trans})
                 if ch == _LIDAR:
-                    filename = f"samples/{ch}/{logfile}__{ch}__{us}.pcd.bin"
-                    (out / filename).write_bytes(b"")
-                    fmt, h, w = "pcd", 0, 0
+                    filename, fmt, h, w = files.lidar(logfile, us)
                 else:
-                    filename = f"samples/{ch}/{logfile}__{ch}__{us}.jpg"
-                    bgr = cv2.cvtColor(raw["images"][i].transpose(1, 2, 0), cv2.COLOR_RGB2BGR)
-                    cv2.imwrite(str(out / filename), bgr, [cv2.IMWRITE_JPEG_QUALITY, quality])
-                    fmt, (h, w) = "jpg", bgr.shape[:2]
-                prev = last_sd.get(ch, "")
+                    filename, fmt, h, w = files.camera(ch, logfile, us, raw["images"][i])
                 t["sample_data"].append(
                     {
                         "token": sd_token,
@@ -325,45 +401,67 @@ def export_nuscenes(
                         "height": h,
                         "width": w,
                         "filename": filename,
-                        "prev": prev,
+                        "prev": last_sd.get(ch, ""),
                         "next": "",
                     }
                 )
                 last_sd[ch] = sd_token
-            bar.update()
+            if progress is not None:
+                progress.update()
         t["scene"].append(
             {
                 "token": scene_token,
                 "log_token": log_token,
-                "nbr_samples": sc.frames,
+                "nbr_samples": frames,
                 "first_sample_token": sample_tokens[0],
                 "last_sample_token": sample_tokens[-1],
                 "name": scene_name,
-                "description": f"synthetic world {split} scene {s} ({town_map_id(cfg.seed, *town)})",
+                "description": f"synthetic world {split} scene {s} ({town_map_id(plan.cfg.seed, *town)})",
             }
         )
-    bar.close()
-    by_token = {r["token"]: r for r in t["sample_data"]}
-    for r in t["sample_data"]:
-        if r["prev"]:
-            by_token[r["prev"]]["next"] = r["token"]
-    for town in towns:
-        canvas, mask = _write_map(sources[town], offset, location[town], out)
-        t["map"].append(
+
+    def link_sample_data(self) -> None:
+        """Fill every sample-data row's ``next`` from its successor's ``prev``."""
+        by_token = {r["token"]: r for r in self.tables["sample_data"]}
+        for r in self.tables["sample_data"]:
+            if r["prev"]:
+                by_token[r["prev"]]["next"] = r["token"]
+
+    def add_map(self, town: tuple[str, int], mask_filename: str) -> None:
+        location = self.plan.location[town]
+        self.tables["map"].append(
             {
-                "token": _token("map", location[town]),
+                "token": _token("map", location),
                 "category": "semantic_prior",
-                "filename": mask,
-                "log_tokens": log_of_town[town],
+                "filename": mask_filename,
+                "log_tokens": self.log_of_town[town],
             }
         )
-    for name, rows in t.items():
+
+
+def export_nuscenes(
+    cfg: Config, out: str | Path, splits: tuple[str, ...] = ("train", "val"), quality: int = 95
+) -> dict:
+    """Export ``splits`` of the synthetic world of ``cfg`` to ``out``; returns the export description."""
+    plan = plan_export(cfg, splits)
+    out = Path(out)
+    files = _SampleFiles(out, [*plan.cameras, _LIDAR], quality)
+    (out / VERSION).mkdir(parents=True, exist_ok=True)
+    tables = _Tables(plan)
+    with tqdm(total=len(plan.scenes) * cfg.data.synthetic.frames, desc="export-nuscenes", unit="sample") as bar:
+        for split, s, scene_name in plan.scenes:
+            tables.add_scene(split, s, scene_name, files, bar)
+    tables.link_sample_data()
+    for town in plan.towns:
+        _, mask = _write_map(plan.sources[town], plan.offset, plan.location[town], out)
+        tables.add_map(town, mask)
+    for name, rows in tables.tables.items():
         (out / VERSION / f"{name}.json").write_text(json.dumps(rows, indent=0))
     info = {
         "version": VERSION,
-        "offset": offset.tolist(),
-        "scenes": [{"split": sp, "scene": s, "name": n} for sp, s, n in plan],
-        "towns": {location[k]: town_map_id(cfg.seed, *k) for k in towns},
+        "offset": plan.offset.tolist(),
+        "scenes": [{"split": sp, "scene": s, "name": n} for sp, s, n in plan.scenes],
+        "towns": {plan.location[k]: town_map_id(cfg.seed, *k) for k in plan.towns},
         "config": config_to_yaml(cfg),
     }
     (out / "bimapper_export.json").write_text(json.dumps(info, indent=1))
