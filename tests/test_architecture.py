@@ -80,6 +80,18 @@ def test_ground_truth_imports_no_dataset_adapter():
     assert not any(bad.values()), bad
 
 
+def test_dataset_adapters_depend_only_on_their_devkits_and_the_core():
+    graph = _graph()
+    for adapter in ADAPTERS:
+        others = tuple(a for a in ADAPTERS if a != adapter) + ("bimapper.engine", "bimapper.cli", "bimapper.gt")
+        for module, deps in graph.items():
+            if module == adapter or module.startswith(adapter + "."):
+                if adapter == "bimapper.synthetic" and module.startswith("bimapper.synthetic.export"):
+                    continue  # the exporters write the other formats, so they know them
+                bad = sorted(d for d in deps if d.startswith(others))
+                assert not bad, f"{module} imports {bad}"
+
+
 def test_commands_do_not_import_each_other():
     graph = _graph()
     for module, deps in graph.items():

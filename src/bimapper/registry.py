@@ -13,7 +13,7 @@ __all__ = ["Registry"]
 
 
 class Registry(Generic[T]):
-    """Maps names to objects of one kind (class sets, commands, later model parts).
+    """Maps names to objects of one kind (class sets, commands, datasets, models, streams).
 
     ``reg.register("name", obj)`` or ``@reg.register("name")``; ``reg.get("name")`` raises a
     ``ConfigError`` that lists the registered names when the name is unknown.

@@ -1,7 +1,7 @@
 """The typed configuration tree. Defaults are the paper / nuScenes configuration (SPEC sections 2, 4).
 
-Each section is a dataclass; later parts of the project add their sections (model, training,
-evaluation) here, so every key of every YAML file under ``configs/`` is declared in one place.
+Each section is a dataclass, so every key of every YAML file (the shipped ones under
+``bimapper/configs/`` and a user's own) is declared in one place.
 docs/config.md explains the keys.
 """
 

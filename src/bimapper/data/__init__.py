@@ -1,4 +1,5 @@
-"""Data: the batch schema, the class registry, and (later) the datasets."""
+"""Data: the batch schema, the class registry and the dataset protocol (the adapters live in their own
+packages; the registry of them is :mod:`bimapper.engine.datasets`)."""
 
 from bimapper.data import batch
 from bimapper.data.batch import SCHEMA, collate, to_device, validate

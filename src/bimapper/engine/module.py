@@ -36,7 +36,7 @@ def build_train_model(cfg: Config, rig: Rig | None = None) -> torch.nn.Module:
 def make_optimizer(model: torch.nn.Module, cfg: Config) -> torch.optim.Adam:
     """Adam with ``train.lr`` / ``train.weight_decay``.
 
-    Fused (one kernel over all parameters: 32 ms vs 77-98 ms per tiny-preset step on this CPU) except under fp16 loss
+    Fused (one kernel over all parameters; measured in docs/PERFORMANCE.md) except under fp16 loss
     scaling, where Lightning cannot clip a fused optimiser's gradients.
     """
     t = cfg.train

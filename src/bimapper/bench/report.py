@@ -1,0 +1,124 @@
+"""``bimapper bench`` as one library call: :func:`run_benchmark` runs one benchmark of a config and
+returns its report text and its figures (what ``--json`` writes)."""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+
+import torch
+
+from bimapper.config import Config
+
+__all__ = ["BenchOptions", "run_benchmark", "BENCHMARKS"]
+
+BENCHMARKS = ("model", "trunk", "synthetic", "gt", "loader")
+
+
+@dataclass(frozen=True)
+class BenchOptions:
+    """The knobs of ``bimapper bench`` (its flags)."""
+
+    device: str = "cpu"
+    threads: int = 2
+    batch_size: int = 1
+    repeats: int = 10
+    warmup: int = 2
+    train: bool = True
+    workers: int = 2
+    split: str = "train"
+    trunks: tuple[str, ...] = ("efficientnet_b0", "regnetx_004", "regnetx_002")
+
+
+def run_benchmark(what: str, cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    """Run benchmark ``what`` (one of :data:`BENCHMARKS`) of ``cfg``; returns (report text, figures)."""
+    torch.set_num_threads(opt.threads)
+    return {"model": _model, "trunk": _trunk, "synthetic": _synthetic, "gt": _gt, "loader": _loader}[what](cfg, opt)
+
+
+def _model(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    from bimapper.bench.model import model_report, time_model
+
+    report = model_report(cfg)
+    lines = [
+        f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
+        f"{opt.threads} threads, device {opt.device}",
+        f"{'module':<28}{'parameters':>14}{'GMAC/sample':>14}",
+    ]
+    for name, count in report["parameters"]:
+        macs = report["macs"].get(name, 0.0)
+        lines.append(f"{name:<28}{count / 1e6:>13.3f}M{macs / 1e9:>14.3f}")
+    lines.append(
+        f"{'total (trainable)':<28}{report['total_parameters'] / 1e6:>13.3f}M{report['macs']['total'] / 1e9:>14.3f}"
+    )
+    timing = time_model(cfg, opt.device, opt.batch_size, opt.repeats, opt.warmup, train=opt.train)
+    line = f"batch {opt.batch_size}: forward median {timing['forward_s'] * 1e3:.1f} ms"
+    if "train_step_s" in timing:
+        line += f", training step median {timing['train_step_s'] * 1e3:.1f} ms"
+    lines.append(line + f" (median of {opt.repeats} after {opt.warmup} warm-up)")
+    figures = {
+        "threads": opt.threads,
+        "device": opt.device,
+        **timing,
+        "total_parameters": report["total_parameters"],
+        "macs": report["macs"]["total"],
+    }
+    return "\n".join(lines), figures
+
+
+def _trunk(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    from bimapper.bench.model import time_trunks
+
+    batch = max(opt.batch_size, 1)
+    rows = time_trunks(cfg, list(opt.trunks), batch, opt.repeats, opt.warmup)
+    h, w = cfg.data.image_size_hw
+    lines = [
+        f"bare timm trunks, forward + backward of batch {batch} x the rig's cameras at {h} x {w}, "
+        f"channels-last, {opt.threads} threads (median of {opt.repeats}, timed alternately):"
+    ]
+    for row in rows:
+        lines.append(f"{row['trunk']:<28}{row['parameters'] / 1e6:>9.2f}M{row['step_s'] * 1e3:>10.1f} ms")
+    return "\n".join(lines), {"threads": opt.threads, "trunks": rows}
+
+
+def _synthetic(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    from bimapper.bench.synthetic import time_synthetic
+
+    torch.set_num_threads(1)
+    figures = time_synthetic(cfg, samples=opt.repeats, warmup=max(opt.warmup, 1))
+    h, w = cfg.data.image_size_hw
+    text = (
+        f"synthetic world, rig {cfg.data.rig}, {w} x {h} px, supersample {cfg.data.synthetic.supersample}, one core: "
+        f"{figures['sample_s'] * 1e3:.1f} ms per sample (median of {opt.repeats}), "
+        f"{figures['samples_per_s']:.1f} samples/s"
+    )
+    return text, {"image_size_hw": [h, w], **figures}
+
+
+def _gt(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    from bimapper.bench.gt import time_gt
+
+    f = time_gt(cfg)
+    text = (
+        f"ground truth (BEV {cfg.grid.build().shape} + {cfg.camplane.asl_grid().shape} planes of rig {cfg.data.rig}), "
+        f"town of {f['records']} map records, {f['samples']} samples, one thread: indexed {f['indexed_ms']:.1f} ms, "
+        f"scanning {f['scan_ms']:.1f} ms per sample (medians), {f['speedup']:.1f}x; identical rasters and plane "
+        f"targets in {f['identical']} of {f['samples']} samples; "
+        f"BEV raster alone: indexed {f['bev_indexed_ms']:.1f} ms, "
+        f"scanning {f['bev_scan_ms']:.1f} ms, {f['bev_speedup']:.1f}x"
+    )
+    return text, f
+
+
+def _loader(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    from bimapper.bench.loader import time_loader
+
+    f = time_loader(cfg, opt.split, workers=opt.workers, batch_size=max(opt.batch_size, 1))
+    h, w = f["image_size_hw"]
+    text = (
+        f"{f['dataset']} {opt.split} ({f['samples']} samples, {f['cameras']} x 3 x {h} x {w}): ground-truth cache "
+        f"preparation {f['gt_prepare_s'] * 1e3:.1f} ms per sample (median, one process); loading with cached ground "
+        f"truth, {f['workers']} workers, batch {f['batch_size']}: {f['samples_per_s']:.1f} samples/s "
+        f"({f['timed_samples']} samples timed)"
+    )
+    return text, f
