@@ -24,10 +24,10 @@ def tiny_overrides(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory, tiny_overrides):
-    """One tiny training run through the CLI (2 epochs, crossing the AML start epoch)."""
-    from bimapper.cli import main
+    """One tiny training run through the library (2 epochs, crossing the AML start epoch)."""
+    from bimapper.config import load_config
+    from bimapper.engine import train
 
     run = tmp_path_factory.mktemp("run")
-    sets = sum([["--set", o] for o in tiny_overrides], [])
-    assert main(["train", "--config", "tiny-cpu", *sets, "--out", str(run)]) == 0
+    train(load_config("tiny-cpu", tiny_overrides), run, enable_progress_bar=False)
     return run

@@ -156,11 +156,22 @@ def test_checkpoint_rebuilds_without_its_rig_file(tiny_overrides, tmp_path, caps
     rig_dir = tmp_path / "rigs"
     rig_dir.mkdir()
     (rig_dir / "my-car.json").write_text(json.dumps(load_rig("nuscenes-n015").to_dict()))
-    cfg = load_config(
-        "tiny-cpu",
-        tiny_overrides + [f"data.rig={rig_dir / 'my-car.json'}", "train.epochs=1", "train.keep_checkpoints=last"],
+    sets = sum([["--set", o] for o in [*tiny_overrides, f"data.rig={rig_dir / 'my-car.json'}", "train.epochs=1"]], [])
+    assert (
+        main(
+            [
+                "train",
+                "--config",
+                "tiny-cpu",
+                *sets,
+                "--set",
+                "train.keep_checkpoints=last",
+                "--out",
+                str(tmp_path / "run"),
+            ]
+        )
+        == 0
     )
-    train(cfg, tmp_path / "run", enable_progress_bar=False)
     paths, _ = _write_user_inputs(tiny_overrides, tmp_path)
     shutil.rmtree(rig_dir)
     ckpt = str(tmp_path / "run" / "checkpoints" / "last.ckpt")

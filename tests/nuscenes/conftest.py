@@ -16,12 +16,12 @@ NUSC = [
 
 @pytest.fixture(scope="session")
 def export_root(tmp_path_factory):
-    """A nuScenes-format export of a tiny synthetic world (through the CLI), shared by the session."""
-    from bimapper.cli import main
+    """A nuScenes-format export of a tiny synthetic world (through the library), shared by the session."""
+    from bimapper.config import load_config
+    from bimapper.synthetic.export.nuscenes import export_config, export_nuscenes
 
     root = tmp_path_factory.mktemp("nuscenes-export")
-    sets = sum([["--set", o] for o in SYNTH], [])
-    assert main(["export-nuscenes", "--config", "synthetic-demo", *sets, "--out", str(root)]) == 0
+    export_nuscenes(export_config(load_config("synthetic-demo", SYNTH)), root)
     return root
 
 

@@ -130,3 +130,17 @@ def test_bench_loader_reports_its_figures(nusc_overrides, tmp_path, capsys):
     assert f["dataset"] == "nuscenes" and f["samples"] == 2 and f["cameras"] == 6 and f["workers"] == 0
     assert f["samples_per_s"] > 0 and f["gt_prepare_s"] > 0 and f["timed_samples"] == 9
     assert "samples/s" in capsys.readouterr().out
+
+
+def test_export_command_writes_a_devkit_dataset_and_refuses_what_the_devkit_cannot_load(tmp_path, capsys):
+    out = tmp_path / "one"
+    sets = ["--set", "data.synthetic.towns={train: 1, val: 1, test: 1}"]
+    args = ["export-nuscenes", "--config", "synthetic-demo", *sets, "--train-scenes", "1", "--val-scenes", "1"]
+    assert main([*args, "--frames", "1", "--out", str(out)]) == 0
+    assert "wrote 2 scenes (v1.0-mini)" in capsys.readouterr().out
+    scenes = json.loads((out / "v1.0-mini" / "scene.json").read_text())
+    assert [s["name"] for s in scenes] == ["scene-0061", "scene-0103"]  # a mini_train and a mini_val name
+    assert len(list((out / "samples" / "CAM_FRONT").glob("*.jpg"))) == 2
+    assert main([*args[:-4], "--train-scenes", "9", "--out", str(tmp_path / "nine")]) == 2
+    assert "data.synthetic.scenes.train: 9 scenes, but nuScenes-mini has only 8" in capsys.readouterr().err
+    assert not (tmp_path / "nine").exists()  # refused before anything is written

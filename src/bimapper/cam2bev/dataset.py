@@ -23,14 +23,13 @@ from torch.utils.data import Dataset
 from bimapper.cam2bev.labels import LabelGeometry, label_camplane, label_to_grid
 from bimapper.cam2bev.palette import OCCLUDED, decode_label
 from bimapper.config import Config
-from bimapper.data.classes import get_class_set
+from bimapper.data.classes import CLASS_SETS, get_class_set
 from bimapper.data.images import read_rgb
 from bimapper.errors import ConfigError, DatasetError
 from bimapper.rigs import load_rig
 
 __all__ = ["Cam2BEVDataset"]
 
-_CLASS_SETS = ("cam2bev", "cam2bev-occluded")
 
 
 def _pair(folders: dict[str, Path]) -> list[str]:
@@ -50,8 +49,9 @@ class Cam2BEVDataset(Dataset):
     """Split ``split`` (train / val) of a Cam2BEV 1_FRLR folder, with its targets attached."""
 
     def __init__(self, cfg: Config, split: str) -> None:
-        if cfg.data.classes not in _CLASS_SETS:
-            raise ConfigError(f"data.classes: Cam2BEV labels give {' or '.join(_CLASS_SETS)}, not '{cfg.data.classes}'")
+        if get_class_set(cfg.data.classes).protocol != "cam2bev":
+            known = [n for n in CLASS_SETS if CLASS_SETS.get(n).protocol == "cam2bev"]
+            raise ConfigError(f"data.classes: Cam2BEV labels give {' or '.join(known)}, not '{cfg.data.classes}'")
         if cfg.data.root is None:
             raise DatasetError("data.root: set the Cam2BEV folder (holding train/ and val/)")
         self.cfg, self.split = cfg, split

@@ -83,6 +83,21 @@ class Rig:
         cams = tuple(Camera(c.name, k[i], c.ego_T_cam) for i, c in enumerate(self.cameras))
         return Rig(self.name, (int(size_hw[0]), int(size_hw[1])), cams)
 
+    def describe(self) -> str:
+        """A table of the rig: image size, and per camera its optical-axis yaw, position and focal lengths."""
+        h, w = self.image_size_hw
+        lines = [
+            f"rig {self.name}: {len(self)} cameras, images {w} x {h} px (W x H)",
+            f"{'camera':<18}{'yaw deg':>9}{'x m':>8}{'y m':>8}{'z m':>8}{'fx px':>10}{'fy px':>10}",
+        ]
+        for cam in self.cameras:
+            x, y, z = cam.ego_T_cam[:3, 3]
+            lines.append(
+                f"{cam.name:<18}{cam.optical_axis_yaw_deg:>9.2f}{x:>8.3f}{y:>8.3f}{z:>8.3f}"
+                f"{cam.intrinsics[0, 0]:>10.2f}{cam.intrinsics[1, 1]:>10.2f}"
+            )
+        return "\n".join(lines)
+
     def to_dict(self) -> dict[str, Any]:
         """The rig in the JSON schema of docs/rigs.md (``rig_from_dict`` reads it back)."""
         return {
