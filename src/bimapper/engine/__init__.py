@@ -7,7 +7,7 @@ inference, ground-truth preparation, the demo, and the dataset registry.
 from bimapper.engine.data import BiMapperData, make_dataset
 from bimapper.engine.datasets import DATASETS, DatasetSpec, open_dataset
 from bimapper.engine.demo import run_demo
-from bimapper.engine.evaluate import evaluate
+from bimapper.engine.evaluate import evaluate, evaluate_checkpoint
 from bimapper.engine.module import BiMapperTask
 from bimapper.engine.predict import Prediction, Predictor
 from bimapper.engine.prepare import prepare_ground_truth
@@ -22,6 +22,7 @@ __all__ = [
     "Prediction",
     "Predictor",
     "evaluate",
+    "evaluate_checkpoint",
     "make_dataset",
     "make_trainer",
     "open_dataset",

@@ -10,7 +10,7 @@ from typing import Any
 from torch.utils.data import DataLoader, Subset
 from tqdm import tqdm
 
-from bimapper.config import Config
+from bimapper.config import Config, with_overrides
 from bimapper.data.batch import collate
 from bimapper.data.classes import ClassSet, get_class_set
 from bimapper.engine.data import make_dataset
@@ -18,7 +18,7 @@ from bimapper.engine.predict import Predictor
 from bimapper.errors import ConfigError
 from bimapper.metrics import BEVMetrics
 
-__all__ = ["evaluate", "metrics_markdown"]
+__all__ = ["evaluate", "evaluate_checkpoint", "metrics_markdown"]
 
 
 def evaluate(
@@ -74,6 +74,22 @@ def evaluate(
         (out / "metrics.json").write_text(json.dumps(result, indent=2))
         (out / "metrics.md").write_text(metrics_markdown(result, classes))
     return result
+
+
+def evaluate_checkpoint(
+    checkpoint: str | Path,
+    overrides: list[str] | tuple[str, ...] = (),
+    split: str = "val",
+    out_dir: str | Path | None = None,
+    limit: int | None = None,
+    gt_as_pred: bool = False,
+    device: str = "cpu",
+) -> dict[str, Any]:
+    """:func:`evaluate` of a checkpoint file on its own config (with dotted ``overrides``, e.g. another
+    ``data.root``)."""
+    predictor = Predictor.from_checkpoint(checkpoint, device)
+    cfg = with_overrides(predictor.cfg, overrides)
+    return evaluate(predictor, cfg, split, out_dir, gt_as_pred, limit, str(checkpoint))
 
 
 MODEL_LABELS = {"bimapper": "Bi-Mapper", "gv_only": "GV-only", "lv_only": "LV-only"}

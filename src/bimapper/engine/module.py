@@ -77,6 +77,7 @@ class BiMapperTask(L.LightningModule):
         self.grid = cfg.grid.build()
         self._val: BEVMetrics | None = None
         self._val_plane: IoUAccumulator | None = None
+        self._resume_rng: dict[str, Any] | None = None  # a resumed checkpoint's RNG, until its epoch starts
 
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
         return self.model(batch)
@@ -140,7 +141,7 @@ class BiMapperTask(L.LightningModule):
         self._resume_rng = checkpoint.get(CHECKPOINT_KEY, {}).get("rng")
 
     def on_train_epoch_start(self) -> None:
-        if getattr(self, "_resume_rng", None) is not None:
+        if self._resume_rng is not None:
             _set_rng_state(self._resume_rng)
             self._resume_rng = None
 

@@ -38,13 +38,12 @@ def _eval_arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("eval", "Evaluate a checkpoint with the paper's protocol (IoU, Chamfer)", _eval_arguments)
 def run_eval(args: argparse.Namespace) -> int:
-    from bimapper.config import with_overrides
-    from bimapper.engine.evaluate import evaluate
-    from bimapper.engine.predict import Predictor
+    from bimapper.engine.evaluate import evaluate, evaluate_checkpoint
 
-    predictor = Predictor.from_checkpoint(args.checkpoint) if args.checkpoint else None
-    cfg = with_overrides(predictor.cfg, args.overrides) if predictor else config_from_args(args)
-    m = evaluate(predictor, cfg, args.split, args.out, args.gt_as_pred, args.limit, args.checkpoint or "")
+    if args.checkpoint:
+        m = evaluate_checkpoint(args.checkpoint, args.overrides, args.split, args.out, args.limit, args.gt_as_pred)
+    else:  # the protocol self-check on the ground truth needs no model (any other use is refused)
+        m = evaluate(None, config_from_args(args), args.split, args.out, args.gt_as_pred, args.limit)
     print(Path(args.out, "metrics.md").read_text())
     print(f"mIoU {100 * m['miou']:.1f} on {m['samples']} samples; wrote {args.out}/metrics.json")
     return 0
