@@ -28,7 +28,7 @@ from bimapper.data.classes import get_class_set
 from bimapper.errors import ConfigError
 from bimapper.geometry import BEVGrid
 from bimapper.models.decoder import BEVDecoder
-from bimapper.models.encoder import ConvBNReLU, normalise_images
+from bimapper.models.encoder import ConvBNReLU
 from bimapper.models.streams import GV_STREAMS, LV_STREAMS, aml_foreground, build_stream
 from bimapper.registry import Registry
 from bimapper.rigs import Rig, load_rig
@@ -115,7 +115,7 @@ class BiMapper(nn.Module):
         out: dict[str, torch.Tensor] = {}
         feats = []
         if "gv" in self.streams:
-            out["gv_bev"] = self.gv(normalise_images(batch["images"]))
+            out["gv_bev"] = self.gv(batch)
             feats.append(out["gv_bev"])
         if "lv" in self.streams:
             out.update(self.lv(batch))

@@ -16,7 +16,7 @@ from torch import nn
 
 from bimapper.config import GVConfig
 from bimapper.geometry import BEVGrid
-from bimapper.models.encoder import ImageEncoder
+from bimapper.models.encoder import ImageEncoder, normalise_images
 
 __all__ = ["PerCameraLinear", "GVStream"]
 
@@ -40,7 +40,7 @@ class PerCameraLinear(nn.Module):
 
 
 class GVStream(nn.Module):
-    """Images ``(B, N, 3, H, W)`` (normalised) -> GV ego features ``(B, C, Y/2, X/2)``.
+    """Batch (its ``images (B, N, 3, H, W)`` uint8) -> GV ego features ``(B, C, Y/2, X/2)``; no geometry.
 
     ``feat_hw`` is the 1/16 feature map size (H/16, W/16); ``grid`` the output BEV grid, whose
     quarter-resolution grid the MLPs produce.
@@ -60,7 +60,8 @@ class GVStream(nn.Module):
         self.fc2 = PerCameraLinear(cameras, hidden, fout)
         self.second_relu = cfg.second_relu
 
-    def forward(self, images: torch.Tensor) -> torch.Tensor:
+    def forward(self, batch: dict) -> torch.Tensor:
+        images = normalise_images(batch["images"])
         b, n = images.shape[:2]
         assert n == self.cameras, f"GV stream built for {self.cameras} cameras, got {n}"
         feat = self.encoder(images.flatten(0, 1))[0]  # (B*N, C, h, w)

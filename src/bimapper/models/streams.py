@@ -2,9 +2,10 @@
 built from (timm-style: a name -> a factory). The baselines and Table 9 register further GV streams
 here (an LSS lift-splat, HDMapNet's view transformer) next to Bi-Mapper's per-camera MLP.
 
-A factory takes ``(cfg, cameras, classes)`` and returns the stream module: a GV stream maps
-``images (B, N, 3, H, W)`` (normalised) to ``(B, C, Y/2, X/2)`` ego features; an LV stream maps the
-batch to a dict with at least ``lv_bev (B, C, Y/2, X/2)`` and ``lv_seen (B, Y/2, X/2)``.
+A factory takes ``(cfg, cameras, classes)`` and returns the stream module. Both kinds take the whole
+batch (images and calibration, so a geometric view transform such as LSS fits the GV slot): a GV
+stream returns ``(B, C, Y/2, X/2)`` ego features; an LV stream a dict with at least
+``lv_bev (B, C, Y/2, X/2)`` and ``lv_seen (B, Y/2, X/2)``.
 """
 
 from __future__ import annotations
