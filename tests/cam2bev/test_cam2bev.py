@@ -110,6 +110,10 @@ def test_camplane_targets_come_from_the_full_label_and_mark_outside_cells_invali
 
 
 def test_ignoring_occluded_or_keeping_it_as_a_class(export):
+    from bimapper.cam2bev.dataset import Cam2BEVDataset
+    from bimapper.data.protocol import BEVDataset
+
+    assert isinstance(Cam2BEVDataset(load_config("cam2bev-tiny", [f"data.root={export}"]), "val"), BEVDataset)
     ignore = make_dataset(load_config("cam2bev-tiny", [f"data.root={export}"]), "val")[0]
     keep = make_dataset(load_config("cam2bev-tiny", [f"data.root={export}", "data.classes=cam2bev-occluded"]), "val")[0]
     assert ignore["bev_gt"].shape == (3, 256, 512) and keep["bev_gt"].shape == (4, 256, 512)

@@ -141,8 +141,8 @@ def test_predict_resizes_native_images_and_rescales_k(trained_run, tiny_override
     assert np.allclose(big_rig.cameras[1].intrinsics[0, 0], 2 * small_rig.cameras[1].intrinsics[0, 0])
     big = predictor.predict([np.repeat(np.repeat(i, 2, 0), 2, 1) for i in images], big_rig)
     assert np.allclose(big.probs, small.probs, atol=1e-5) and np.array_equal(big.index, small.index)
-    wrong = predictor.predict([np.repeat(np.repeat(i, 2, 0), 2, 1) for i in images], small_rig.resized((2 * h, 2 * w)))
-    assert np.array_equal(wrong.probs, big.probs)  # same input, same output (no hidden state)
+    again = predictor.predict([np.repeat(np.repeat(i, 2, 0), 2, 1) for i in images], small_rig.resized((2 * h, 2 * w)))
+    assert np.array_equal(again.probs, big.probs)  # same input, same output (no hidden state)
     with pytest.raises(ConfigError, match="calibration says"):
         predictor.predict(images, big_rig)
 
@@ -211,15 +211,15 @@ def test_resume_restores_optimizer_schedule_and_rng(tiny_overrides, tmp_path):
     keep = ModelCheckpoint(dirpath=str(tmp_path / "ckpt"), save_top_k=-1, filename="e{epoch}")
     train(cfg, tmp_path / "full", enable_progress_bar=False, callbacks=[full, keep], logger=False)
     first = sorted((tmp_path / "ckpt").glob("*.ckpt"))[0]
-    assert torch.load(first, map_location="cpu", weights_only=True)["epoch"] == 0
+    ckpt = torch.load(first, map_location="cpu", weights_only=True)
+    assert ckpt["epoch"] == 0
     train(cfg, tmp_path / "resumed", resume=str(first), enable_progress_bar=False, callbacks=[resumed], logger=False)
     a, b = full.seen, resumed.seen
     assert abs(a["lr"] - 0.1 * cfg.train.lr) < 1e-12 and b["lr"] == a["lr"]
     for x, y in zip(a["exp_avg"], b["exp_avg"], strict=True):
         assert x.abs().sum() > 0 and torch.equal(x, y)
     assert np.array_equal(a["numpy"], b["numpy"]) and a["python"] == b["python"]
-    saved = torch.load(first, map_location="cpu", weights_only=True)[CHECKPOINT_KEY]["rng"]["torch"]
-    assert torch.equal(b["torch"], saved)
+    assert torch.equal(b["torch"], ckpt[CHECKPOINT_KEY]["rng"]["torch"])
 
 
 def test_viz_prediction_panel(trained_run, tmp_path, capsys):

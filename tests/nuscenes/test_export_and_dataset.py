@@ -10,6 +10,7 @@ import torch
 
 from bimapper.cli import main
 from bimapper.config import load_config
+from bimapper.data.protocol import BEVDataset
 from bimapper.engine.data import make_dataset
 from bimapper.maps.contract import MapSourceContract
 from bimapper.nuscenes import NuScenesMapSource
@@ -49,7 +50,7 @@ def test_images_and_calibration_equal_the_synthetic_dataset(export_root, nusc_ov
     full = ["data.image_size_hw=[900,1600]"]  # the export's native size: the images differ by JPEG error only
     nu = NuScenesDataset(load_config("synthetic-demo", nusc_overrides + full), split)
     syn = SyntheticDataset(load_config("synthetic-demo", SYNTH + full), split)
-    assert len(nu) == len(syn) == 2
+    assert len(nu) == len(syn) == 2 and isinstance(nu, BEVDataset)
     offset = torch.tensor(json.loads((export_root / "bimapper_export.json").read_text())["offset"], dtype=torch.float64)
     a, b = nu[1], syn[1]
     assert a["images"].shape == b["images"].shape == (6, 3, 900, 1600) and a["images"].dtype == torch.uint8

@@ -12,8 +12,6 @@ from bimapper.config import Config
 
 __all__ = ["BenchOptions", "run_benchmark", "BENCHMARKS"]
 
-BENCHMARKS = ("model", "trunk", "synthetic", "gt", "loader")
-
 
 @dataclass(frozen=True)
 class BenchOptions:
@@ -33,7 +31,7 @@ class BenchOptions:
 def run_benchmark(what: str, cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     """Run benchmark ``what`` (one of :data:`BENCHMARKS`) of ``cfg``; returns (report text, figures)."""
     torch.set_num_threads(opt.threads)
-    return {"model": _model, "trunk": _trunk, "synthetic": _synthetic, "gt": _gt, "loader": _loader}[what](cfg, opt)
+    return _RUNNERS[what](cfg, opt)
 
 
 def _model(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
@@ -122,3 +120,8 @@ def _loader(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
         f"({f['timed_samples']} samples timed)"
     )
     return text, f
+
+
+_RUNNERS = {"model": _model, "trunk": _trunk, "synthetic": _synthetic, "gt": _gt, "loader": _loader}
+BENCHMARKS = tuple(_RUNNERS)
+"""The benchmarks ``bimapper bench`` runs (its first argument)."""

@@ -31,7 +31,6 @@ from bimapper.rigs import load_rig
 __all__ = ["Cam2BEVDataset"]
 
 
-
 def _pair(folders: dict[str, Path]) -> list[str]:
     """File names present in every folder; differing sets are an error listing the first differences."""
     names = {k: {p.name for p in f.glob("*.png")} for k, f in folders.items()}
@@ -49,13 +48,13 @@ class Cam2BEVDataset(Dataset):
     """Split ``split`` (train / val) of a Cam2BEV 1_FRLR folder, with its targets attached."""
 
     def __init__(self, cfg: Config, split: str) -> None:
-        if get_class_set(cfg.data.classes).protocol != "cam2bev":
+        self.classes = get_class_set(cfg.data.classes)
+        if self.classes.protocol != "cam2bev":
             known = [n for n in CLASS_SETS if CLASS_SETS.get(n).protocol == "cam2bev"]
             raise ConfigError(f"data.classes: Cam2BEV labels give {' or '.join(known)}, not '{cfg.data.classes}'")
         if cfg.data.root is None:
             raise DatasetError("data.root: set the Cam2BEV folder (holding train/ and val/)")
         self.cfg, self.split = cfg, split
-        self.classes = get_class_set(cfg.data.classes)
         # a class set with an (unscored) occluded channel learns it; the others mask occluded cells out
         self.ignore = None if self.classes.ignored else OCCLUDED
         base = Path(cfg.data.root).expanduser() / split

@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from bimapper.config import Config
+from bimapper.data.classes import CLASS_SETS, get_class_set
 from bimapper.data.protocol import BEVDataset
 from bimapper.errors import ConfigError
 from bimapper.gt.provider import GTProvider
@@ -82,11 +83,20 @@ DATASETS.register("cam2bev", DatasetSpec("cam2bev", _cam2bev, None, "cam2bev"))
 
 
 def dataset_spec(cfg: Config) -> DatasetSpec:
-    """The registered dataset ``cfg.data.dataset`` (ConfigError naming the key and the known names)."""
+    """The registered dataset ``cfg.data.dataset`` (ConfigError naming the key and the known names); a
+    class set of another protocol than the dataset's labels is refused here, for every dataset."""
     try:
-        return DATASETS.get(cfg.data.dataset)
+        spec = DATASETS.get(cfg.data.dataset)
     except ConfigError as exc:
         raise ConfigError(f"data.dataset: {exc}") from None
+    classes = get_class_set(cfg.data.classes)
+    if classes.protocol != spec.protocol:
+        fitting = [n for n in CLASS_SETS if CLASS_SETS.get(n).protocol == spec.protocol]
+        raise ConfigError(
+            f"data.classes: '{classes.name}' is a {classes.protocol} class set; dataset '{spec.name}' has "
+            f"{spec.protocol} labels ({', '.join(fitting)})"
+        )
+    return spec
 
 
 def open_dataset(cfg: Config, split: str) -> BEVDataset:

@@ -14,6 +14,8 @@ sampling of the ego BEV raster at ``R (p + t)``, zero outside the raster.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -27,29 +29,15 @@ __all__ = ["camplane_gt", "reference_camplane_gt", "QUERY_MARGIN_M"]
 QUERY_MARGIN_M = 2.0
 
 
-_LOOKUPS: dict[tuple, tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]] = {}
-_LOOKUPS_MAX = 32  # calibrations kept (a dataset split has a handful; synthetic scenes jitter theirs)
-
-
+@functools.lru_cache(maxsize=32)
 def _plane_lookup(
-    e: torch.Tensor, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
+    e_bytes: bytes, n: int, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
 ) -> tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    """Per calibration ``e (N, 4, 4)`` float64 (pose-independent, so cached by its bytes): the footprint
-    raster's grid (on the BEV grid's lattice, covering every plane with margin), the flat raster index
-    of every fine plane sample ``(N, Xc, Zc, S)`` (a cell's S = supersample^2 samples), and the ego x
-    and y ``(N, Xc, Zc)`` of each cell's validity sample."""
-    key = (e.numpy().tobytes(), len(e), plane, supersample, bev)
-    if key not in _LOOKUPS:
-        if len(_LOOKUPS) >= _LOOKUPS_MAX:
-            _LOOKUPS.pop(next(iter(_LOOKUPS)))
-        _LOOKUPS[key] = _compute_plane_lookup(e, plane, supersample, bev)
-    return _LOOKUPS[key]
-
-
-def _compute_plane_lookup(
-    e: torch.Tensor, plane: CameraPlaneGrid, supersample: int, bev: BEVGrid
-) -> tuple[BEVGrid, np.ndarray, tuple[np.ndarray, np.ndarray]]:
-    n = len(e)
+    """Per calibration (pose-independent, so cached; keyed by the float64 bytes of ``ego_T_cam (N, 4, 4)``,
+    read back only on a miss): the footprint raster's grid (on the BEV grid's lattice, covering every
+    plane with margin), the flat raster index of every fine plane sample ``(N, Xc, Zc, S)`` (a cell's
+    S = supersample^2 samples), and the ego x and y ``(N, Xc, Zc)`` of each cell's validity sample."""
+    e = torch.frombuffer(bytearray(e_bytes), dtype=torch.float64).reshape(n, 4, 4)
     fine = plane.with_shape((plane.shape[0] * supersample, plane.shape[1] * supersample))
     # plane -> ego is affine per camera: xy = o + x_c ex + z_c ez, from the one mapping function
     basis = camplane_to_ego(torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], dtype=torch.float64), fine.height, e)
@@ -105,7 +93,7 @@ def camplane_gt(
         bev: the BEV grid whose lattice and line width (``thickness`` px) the planes share.
     """
     e = torch.as_tensor(ego_T_cam).to(torch.float64).contiguous()
-    grid, samples, centres = _plane_lookup(e, plane, supersample, bev)
+    grid, samples, centres = _plane_lookup(e.numpy().tobytes(), len(e), plane, supersample, bev)
     vectors = vectorizer.vectors(global_T_ego, grid.extent)
     index, _ = rasterise(vectors, grid, thickness, num_classes, instances=False)
     cover = _coverage(index, samples, num_classes)

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
+from bimapper.bench.report import BENCHMARKS, BenchOptions
 from bimapper.cli.commands.common import add_config_arguments, config_from_args
 from bimapper.cli.registry import command
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["model", "trunk", "synthetic", "gt", "loader"], help="what to benchmark")
+    parser.add_argument("what", choices=BENCHMARKS, help="what to benchmark")
     add_config_arguments(parser)
     parser.add_argument("--device", default="cpu", help="torch device (default cpu)")
     parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
@@ -22,7 +23,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--split", default="train", help="'loader': the split to read (default train)")
     parser.add_argument(
         "--trunks",
-        default="efficientnet_b0,regnetx_004,regnetx_002",
+        default=",".join(BenchOptions.trunks),
         help="'trunk': comma-separated timm trunk names, timed alternately (default %(default)s)",
     )
     parser.add_argument("--json", help="also write the figures to this JSON file")
@@ -34,7 +35,7 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     _arguments,
 )
 def run(args: argparse.Namespace) -> int:
-    from bimapper.bench.report import BenchOptions, run_benchmark
+    from bimapper.bench.report import run_benchmark
 
     trunks = tuple(n.strip() for n in args.trunks.split(",") if n.strip())
     options = BenchOptions(

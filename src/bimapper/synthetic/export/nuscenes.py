@@ -26,7 +26,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -298,25 +298,22 @@ class _SampleFiles:
         return filename, "jpg", *bgr.shape[:2]
 
 
-@dataclass
 class _Tables:
     """The devkit's table rows, built scene by scene (``tables[name]`` is the list of one JSON file)."""
 
-    plan: ExportPlan
-    tables: dict[str, list] = field(default_factory=dict)
-    log_of_town: dict[tuple[str, int], list[str]] = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        t = self.tables = {k: [] for k in TABLES}
+    def __init__(self, plan: ExportPlan) -> None:
+        self.plan = plan
+        self.tables: dict[str, list] = {k: [] for k in TABLES}
+        t = self.tables
         t["visibility"] = [
             {"token": str(i + 1), "level": lv, "description": f"visibility of whole object is {lv}"}
             for i, lv in enumerate(("v0-40", "v40-60", "v60-80", "v80-100"))
         ]
-        for ch in (*self.plan.cameras, _LIDAR):
+        for ch in (*plan.cameras, _LIDAR):
             t["sensor"].append(
                 {"token": _token("sensor", ch), "channel": ch, "modality": "lidar" if ch == _LIDAR else "camera"}
             )
-        self.log_of_town = {k: [] for k in self.plan.towns}
+        self.log_of_town: dict[tuple[str, int], list[str]] = {k: [] for k in plan.towns}
 
     def _calibration(self, split: str, s: int, scene: Scene) -> dict[str, str]:
         """Calibrated-sensor rows of a scene's cameras and LIDAR; returns channel -> row token."""
