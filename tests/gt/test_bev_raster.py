@@ -102,3 +102,29 @@ def test_pose_rotates_the_patch():
     index, _ = _raster(_map(road_divider=[LineString([(100, 0), (100, 100)])]), pose)
     rows = np.nonzero((index == 1).any(axis=1))[0]
     assert rows.min() == 97 and rows.max() == 103
+
+
+def test_boundary_runs_with_the_road_on_its_right_as_hdmapnet_orients_it():
+    # HDMapNet (vector_map.py) sets exterior rings clockwise: for a road x in [-40, 40], y in [-5, 5]
+    # the top curb runs towards +x and the bottom curb towards -x, each starting where it enters the
+    # patch shrunk by 0.2 m (x = -29.8 resp. +29.8); 59.6 m long -> points at 0..59 m, the tail dropped.
+    vectors = MapVectorizer(_map(road_segment=[box(-40, -5, 40, 5)])).vectors(EGO, GRID.extent)
+    curbs = {round(float(v.points[0, 1])): v.points for v in vectors if v.cls == 3}
+    assert sorted(curbs) == [-5, 5]
+    k = np.arange(60)
+    np.testing.assert_allclose(curbs[5], np.stack([-29.8 + k, np.full(60, 5.0)], 1), atol=1e-9)
+    np.testing.assert_allclose(curbs[-5], np.stack([29.8 - k, np.full(60, -5.0)], 1), atol=1e-9)
+
+
+def test_closed_rings_are_clockwise_outside_and_counter_clockwise_around_holes():
+    # a square road 20 x 20 m with a 4 x 4 m hole, entirely inside the patch: the exterior starts at
+    # its lexicographically smallest vertex (-10, -10) and goes clockwise (up the left side first);
+    # the hole's ring starts at (-2, -2) and goes counter-clockwise (right along its bottom first)
+    road = box(-10, -10, 10, 10).difference(box(-2, -2, 2, 2))
+    vectors = [v.points for v in MapVectorizer(_map(road_segment=[road])).vectors(EGO, GRID.extent) if v.cls == 3]
+    outer = next(p for p in vectors if len(p) == 80)
+    hole = next(p for p in vectors if len(p) == 16)
+    np.testing.assert_allclose(outer[:3], [[-10, -10], [-10, -9], [-10, -8]], atol=1e-9)
+    np.testing.assert_allclose(outer[20:22], [[-10, 10], [-9, 10]], atol=1e-9)
+    np.testing.assert_allclose(hole[:3], [[-2, -2], [-1, -2], [0, -2]], atol=1e-9)
+    np.testing.assert_allclose(hole[4:6], [[2, -2], [2, -1]], atol=1e-9)

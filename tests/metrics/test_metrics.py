@@ -68,7 +68,27 @@ def test_chamfer_by_hand_and_empty_sides():
     far[39, 39] = True
     near = np.zeros((40, 40), bool)
     near[0, 0] = True
-    assert chamfer_sums(near, far, res)[0] == 5.0  # clipped to 5 m
+    assert math.isclose(chamfer_sums(near, far, res)[0], 39 * 2**0.5 * 0.5)  # summed unclipped (27.6 m)
+
+
+def test_chamfer_sums_distances_unclipped_and_caps_only_the_pooled_mean():
+    # HDMapNet: one predicted pixel at (100, 100), GT pixels at (100, 100) and (100, 160) on a 0.15 m
+    # grid: GT -> pred distances 0 and 60 px = 9 m, CD_L = (0 + 9) / 2 = 4.5 m (a 5 m clip per point
+    # would give 2.5 m); CD = (0 + 0 + 9) / 3 = 3 m
+    pred = np.zeros((1, 200, 400), int)
+    gt = np.zeros((1, 200, 400), int)
+    pred[0, 100, 100] = 1
+    gt[0, 100, 100] = gt[0, 100, 160] = 1
+    acc = ChamferAccumulator(4, [1], (0.15, 0.15))
+    acc.update(_logits(pred), _onehot(gt))
+    out = acc.compute()
+    assert math.isclose(out["cd_gt"][1], 4.5) and out["cd_pred"][1] == 0.0 and math.isclose(out["cd"][1], 3.0)
+    # a pooled mean above 5 m is capped at 5 m
+    far = np.zeros((1, 200, 400), int)
+    far[0, 100, 399] = 1  # 299 px = 44.85 m from the prediction
+    acc = ChamferAccumulator(4, [1], (0.15, 0.15))
+    acc.update(_logits(pred), _onehot(far))
+    assert acc.compute()["cd_gt"][1] == 5.0 and acc.compute()["cd"][1] == 5.0
 
 
 def test_chamfer_equals_brute_force_on_random_masks():
@@ -81,8 +101,8 @@ def test_chamfer_equals_brute_force_on_random_masks():
         d = np.sqrt(((p[:, None] - g[None]) ** 2).sum(-1))
         sp, npred, sl, ngt = chamfer_sums(pred, gt, res_yx)
         assert npred == len(p) and ngt == len(g)
-        assert abs(sp - np.minimum(d.min(1), 5).sum()) < 1e-6
-        assert abs(sl - np.minimum(d.min(0), 5).sum()) < 1e-6
+        assert abs(sp - d.min(1).sum()) < 1e-6
+        assert abs(sl - d.min(0).sum()) < 1e-6
 
 
 def test_chamfer_pooling_over_the_split():

@@ -32,7 +32,7 @@ from bimapper.maps import MapSource
 
 __all__ = ["GTProvider", "WithGT", "GT_VERSION"]
 
-GT_VERSION = 3  # bump when the ground-truth code changes what it produces
+GT_VERSION = 4  # bump when the ground-truth code changes what it produces
 
 
 def _tensor(value: torch.Tensor) -> torch.Tensor:

@@ -6,8 +6,9 @@ For an ego pose and a metric extent (a BEV grid's, or any query box), in the ego
 * **ped_crossing**: for each crossing polygon, the two longest edges of its *unclipped* exterior
   ring, then clipped;
 * **boundary**: the exterior and interior rings of the union of all ``road_segment`` and ``lane``
-  polygons (computed once per map, see :class:`MapVectorizer`), clipped to the extent shrunk by
-  0.2 m so the extent's edge never becomes a boundary;
+  polygons (computed once per map, see :class:`MapVectorizer`), oriented as HDMapNet orients them
+  (exteriors clockwise, interiors counter-clockwise: the road on the right of every line), clipped
+  to the extent shrunk by 0.2 m so the extent's edge never becomes a boundary;
 * every line resampled at 0, 1, 2, ... m strictly below its length (the end point is dropped, a
   piece shorter than 1 m becomes one point) and dropped with fewer than 2 points.
 
@@ -98,10 +99,12 @@ def _lines(geom: BaseGeometry) -> list[LineString]:
 
 def _canonical_ring(ring: LineString, ccw: bool) -> LineString:
     """A closed ring oriented counter-clockwise (``ccw``) or clockwise, starting at its
-    lexicographically smallest vertex. Exteriors ccw and interiors cw put the road on the left of
-    every boundary line, so a curb's direction and a closed ring's resampled points do not depend on
-    how the union that produced it was computed (a curb can be on an exterior ring of one union and
-    on an interior ring of another)."""
+    lexicographically smallest vertex. HDMapNet's ``vector_map.py`` sets exteriors clockwise and
+    interiors counter-clockwise after the union, which puts the road on the *right* of every boundary
+    line; the direction decides where the 1 m resampling starts and which sub-metre tail is dropped.
+    The canonical start makes a closed ring's resampled points independent of how the union that
+    produced it was computed (a curb can be on an exterior ring of one union and on an interior ring
+    of another)."""
     coords = np.asarray(ring.coords)[:-1]
     x, y = coords[:, 0], coords[:, 1]
     if (np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0) != ccw:
@@ -112,14 +115,15 @@ def _canonical_ring(ring: LineString, ccw: bool) -> LineString:
 
 
 def road_rings(polygons: list[BaseGeometry]) -> list[LineString]:
-    """Exterior (ccw) and interior (cw) rings of the union of road polygons, canonical."""
+    """Exterior (clockwise) and interior (counter-clockwise) rings of the union of road polygons,
+    canonical: the road lies on the right of every ring (HDMapNet)."""
     union = unary_union(polygons)
     rings = []
     for poly in getattr(union, "geoms", [union]):
         if poly.geom_type != "Polygon" or poly.is_empty:
             continue
-        rings.append(_canonical_ring(LineString(poly.exterior.coords), ccw=True))
-        rings += [_canonical_ring(LineString(r.coords), ccw=False) for r in poly.interiors]
+        rings.append(_canonical_ring(LineString(poly.exterior.coords), ccw=False))
+        rings += [_canonical_ring(LineString(r.coords), ccw=True) for r in poly.interiors]
     return rings
 
 

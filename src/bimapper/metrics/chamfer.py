@@ -2,8 +2,10 @@
 
 Per sample and class: the predicted and GT pixels of that class as point sets (pixel centres, in
 metres). ``CD_p`` = mean over predicted pixels of the distance to the nearest GT pixel, ``CD_L``
-the reverse, ``CD`` the pooled mean of both. An empty side costs 5 m per pixel of the other; every
-distance is clipped to 5 m; sums and counts are pooled over the split.
+the reverse, ``CD`` the pooled mean of both. An empty side costs 5 m per pixel of the other; the
+nearest-neighbour distances are summed **unclipped**, sums and counts are pooled over the split,
+and only the pooled means are capped at 5 m (HDMapNet's ``semantic_mask_chamfer_dist_cum`` and its
+evaluation script).
 """
 
 from __future__ import annotations
@@ -20,16 +22,17 @@ MAX_DISTANCE_M = 5.0
 
 
 def chamfer_sums(pred: np.ndarray, gt: np.ndarray, res_yx: tuple[float, float]) -> tuple[float, int, float, int]:
-    """For boolean masks ``(Y, X)``: (sum of pred->GT distances, #pred, sum of GT->pred distances, #GT)."""
+    """For boolean masks ``(Y, X)``: (sum of pred->GT distances, #pred, sum of GT->pred distances, #GT),
+    distances in metres, unclipped; an empty side charges 5 m per pixel of the other."""
     n_p, n_g = int(pred.sum()), int(gt.sum())
     if n_g == 0:
         sum_p = MAX_DISTANCE_M * n_p
     else:
-        sum_p = float(np.minimum(distance_transform_edt(~gt, sampling=res_yx)[pred], MAX_DISTANCE_M).sum())
+        sum_p = float(distance_transform_edt(~gt, sampling=res_yx)[pred].sum())
     if n_p == 0:
         sum_l = MAX_DISTANCE_M * n_g
     else:
-        sum_l = float(np.minimum(distance_transform_edt(~pred, sampling=res_yx)[gt], MAX_DISTANCE_M).sum())
+        sum_l = float(distance_transform_edt(~pred, sampling=res_yx)[gt].sum())
     return sum_p, n_p, sum_l, n_g
 
 
@@ -55,4 +58,5 @@ class ChamferAccumulator:
             cd_p = np.where(s[:, 1] > 0, s[:, 0] / s[:, 1], 0.0)
             cd_l = np.where(s[:, 3] > 0, s[:, 2] / s[:, 3], 0.0)
             cd = np.where(s[:, 1] + s[:, 3] > 0, (s[:, 0] + s[:, 2]) / (s[:, 1] + s[:, 3]), 0.0)
+        cd_p, cd_l, cd = (np.minimum(v, MAX_DISTANCE_M) for v in (cd_p, cd_l, cd))  # only the pooled means
         return {"cd_pred": cd_p.tolist(), "cd_gt": cd_l.tolist(), "cd": cd.tolist()}
