@@ -111,6 +111,8 @@ class NuScenesConfig:
     splits: dict[str, str] = field(default_factory=lambda: {"train": "train", "val": "val", "test": "val"})
     ipm_size_hw: tuple[int, int] | None = None  # also load higher-resolution IPM source images (e.g. 450 x 800)
     check_files: bool = True  # at start-up, check that every camera image of the split exists
+    # invalid road_segment / lane map polygons: skipped as HDMapNet (devkit explorer) skips them, or repaired
+    invalid_polygons: Literal["skip", "repair"] = "skip"
 
     def validate(self, key: str) -> None:
         known = ("train", "val", "test", "mini_train", "mini_val", "train_detect", "train_track")

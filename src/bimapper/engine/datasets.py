@@ -30,13 +30,16 @@ class DatasetSpec:
     ``open(cfg, split)`` builds the split (a :class:`~bimapper.data.protocol.BEVDataset`);
     ``map_lookup(cfg)`` gives the ``map_id -> MapSource`` function its map ground truth is drawn
     from, or is None where the dataset brings its own labels (``provides_targets``); ``protocol`` names
-    the evaluation protocol of its labels (``hdmapnet`` or ``cam2bev``, as the class sets do).
+    the evaluation protocol of its labels (``hdmapnet`` or ``cam2bev``, as the class sets do);
+    ``map_settings(cfg)`` the settings that change what its map sources serve (they enter the GT
+    cache key).
     """
 
     name: str
     open: Callable[[Config, str], BEVDataset]
     map_lookup: Callable[[Config], Callable[[str], MapSource]] | None
     protocol: str
+    map_settings: Callable[[Config], dict] = lambda cfg: {}
 
     @property
     def provides_targets(self) -> bool:
@@ -68,7 +71,12 @@ def _nuscenes_maps(cfg: Config) -> Callable[[str], MapSource]:
     from bimapper.nuscenes.checks import check_dataroot
     from bimapper.nuscenes.maps import nuscenes_map
 
-    return functools.partial(nuscenes_map, str(check_dataroot(cfg.data.root, cfg.data.nuscenes.version)))
+    root = str(check_dataroot(cfg.data.root, cfg.data.nuscenes.version))
+    return functools.partial(nuscenes_map, root, invalid_polygons=cfg.data.nuscenes.invalid_polygons)
+
+
+def _nuscenes_map_settings(cfg: Config) -> dict:
+    return {"invalid_polygons": cfg.data.nuscenes.invalid_polygons}
 
 
 def _cam2bev(cfg: Config, split: str) -> BEVDataset:
@@ -78,7 +86,7 @@ def _cam2bev(cfg: Config, split: str) -> BEVDataset:
 
 
 DATASETS.register("synthetic", DatasetSpec("synthetic", _synthetic, _synthetic_maps, "hdmapnet"))
-DATASETS.register("nuscenes", DatasetSpec("nuscenes", _nuscenes, _nuscenes_maps, "hdmapnet"))
+DATASETS.register("nuscenes", DatasetSpec("nuscenes", _nuscenes, _nuscenes_maps, "hdmapnet", _nuscenes_map_settings))
 DATASETS.register("cam2bev", DatasetSpec("cam2bev", _cam2bev, None, "cam2bev"))
 
 
@@ -107,4 +115,4 @@ def open_dataset(cfg: Config, split: str) -> BEVDataset:
 def gt_provider(cfg: Config) -> GTProvider | None:
     """The map ground truth of the configured dataset, or None where the dataset brings its own labels."""
     spec = dataset_spec(cfg)
-    return None if spec.map_lookup is None else GTProvider(cfg, spec.map_lookup(cfg))
+    return None if spec.map_lookup is None else GTProvider(cfg, spec.map_lookup(cfg), spec.map_settings(cfg))

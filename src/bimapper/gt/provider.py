@@ -51,9 +51,13 @@ class GTProvider:
 
     ``map_lookup`` gives the map source of a sample's ``meta['map_id']``; the dataset registry
     (:func:`bimapper.engine.datasets.dataset_spec`) supplies it, so ground truth knows no dataset.
+    ``map_settings`` are the settings that change what those sources serve (e.g. how invalid nuScenes
+    polygons are handled); they enter the cache key.
     """
 
-    def __init__(self, cfg: Config, map_lookup: Callable[[str], MapSource]) -> None:
+    def __init__(
+        self, cfg: Config, map_lookup: Callable[[str], MapSource], map_settings: Mapping[str, Any] | None = None
+    ) -> None:
         classes = get_class_set(cfg.data.classes)
         if classes.protocol != "hdmapnet":
             raise ConfigError(
@@ -64,6 +68,7 @@ class GTProvider:
         self.grid = cfg.grid.build()
         self.plane = cfg.camplane.asl_grid()
         self.lookup = map_lookup
+        self.map_settings = dict(map_settings or {})
         self._vectorizers: dict[str, MapVectorizer] = {}
         self.cache = Path(cfg.gt.cache) if cfg.gt.cache else None
 
@@ -92,6 +97,8 @@ class GTProvider:
             "asl_gt": g.asl_gt,
             "classes": self.cfg.data.classes,
         }
+        if self.map_settings:  # absent for sources without settings, so their keys stay as they were
+            parts["map_settings"] = self.map_settings
         return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
     def compute(self, sample: Mapping[str, Any]) -> dict[str, np.ndarray]:

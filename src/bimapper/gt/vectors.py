@@ -127,6 +127,20 @@ def road_rings(polygons: list[BaseGeometry]) -> list[LineString]:
     return rings
 
 
+def _ped_crossing_edges(crossings: list[BaseGeometry]) -> list[LineString]:
+    """The two longest edges of each crossing's own exterior ring (global frame), as HDMapNet picks
+    them: squared edge lengths of the record's exterior, ``argsort`` ascending, the last two (second
+    longest first). The record is used as the map stores it (an invalid one too); a MultiPolygon
+    record gives two edges per part."""
+    edges = []
+    for part in shapely.get_parts(np.array(crossings, dtype=object)):
+        xy = shapely.get_coordinates(shapely.get_exterior_ring(part))
+        sq = np.square(xy[1:] - xy[:-1]).sum(1)
+        for i in np.argsort(sq, kind="stable")[-2:]:
+            edges.append(LineString(xy[i : i + 2]))
+    return edges
+
+
 def boundary_lines(
     near: dict[int, list[LineString]], rings: list[LineString], counts: list[int], to_ego: list[float], inner: Polygon
 ) -> list[LineString]:
@@ -221,14 +235,9 @@ class MapVectorizer:
             lines += [(1, part) for part in _line_parts(shapely.intersection(ego, region))]
         crossings = self._records("ped_crossing", patch)
         if crossings:
-            rings = _affine(shapely.get_exterior_ring(np.array(crossings, dtype=object)), to_ego)
-            edges = []
-            for ring in rings:  # the two longest edges of each unclipped exterior ring, in ring order
-                xy = shapely.get_coordinates(ring)
-                segs = shapely.linestrings(np.stack([xy[:-1], xy[1:]], 1))
-                order = np.argsort(-shapely.length(segs), kind="stable")[:2]
-                edges += list(segs[np.sort(order)])
-            lines += [(2, part) for part in _line_parts(shapely.intersection(np.array(edges, dtype=object), region))]
+            edges = _ped_crossing_edges(crossings)
+            ego = _affine(np.array(edges, dtype=object), to_ego)
+            lines += [(2, part) for part in _line_parts(shapely.intersection(ego, region))]
         for part in boundary_lines(*self._boundary_input(patch), to_ego, inner):
             lines.append((3, part))
         out = []

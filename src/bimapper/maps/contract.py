@@ -74,7 +74,7 @@ class MapSourceContract:
             assert layer in POLYGON_LAYERS or layer in LINE_LAYERS
             for g in map_source.geometries(layer):
                 assert g.geom_type in allowed, (layer, g.geom_type)
-                assert g.is_valid and not g.is_empty, layer
+                assert not g.is_empty and (g.is_valid or layer in map_source.raw_layers), layer
                 gx0, gy0, gx1, gy1 = g.bounds
                 assert all(math.isfinite(v) for v in g.bounds)
                 assert gx0 >= xmin - 1e-6 and gy0 >= ymin - 1e-6 and gx1 <= xmax + 1e-6 and gy1 <= ymax + 1e-6

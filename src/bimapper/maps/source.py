@@ -54,6 +54,12 @@ class MapSource(ABC):
     def bounds(self) -> tuple[float, float, float, float]:
         """``(xmin, ymin, xmax, ymax)`` of all records, global frame."""
 
+    @property
+    def raw_layers(self) -> tuple[str, ...]:
+        """Layers whose invalid records are served as the map stores them (not repaired, not skipped);
+        every other layer serves only valid records. Empty unless a source says otherwise."""
+        return ()
+
     @abstractmethod
     def geometries(self, layer: str) -> list[BaseGeometry]:
         """Every record of ``layer``, in a fixed order (for per-map precomputation and checks)."""
@@ -81,9 +87,14 @@ class InMemoryMapSource(MapSource):
 
     Polygon layers take Polygon/MultiPolygon records, line layers LineString/MultiLineString;
     anything else (or an invalid or empty record) is a ``MapSourceError`` naming layer and index.
+    Layers named in ``raw_layers`` also take invalid polygons and serve them as given (the HDMapNet
+    protocol takes a crossing's edges from the record's own exterior); such a record is indexed by
+    its ``shapely.make_valid`` shape, so queries stay exact.
     """
 
-    def __init__(self, map_id: str, records: Mapping[str, Sequence[BaseGeometry]]) -> None:
+    def __init__(
+        self, map_id: str, records: Mapping[str, Sequence[BaseGeometry]], raw_layers: Sequence[str] = ()
+    ) -> None:
         if not isinstance(map_id, str) or not map_id:
             raise MapSourceError("map_id must be a non-empty string")
         unknown = sorted(set(records) - set(LAYERS))
@@ -92,7 +103,11 @@ class InMemoryMapSource(MapSource):
         missing = [layer for layer in REQUIRED_LAYERS if layer not in records]
         if missing:
             raise MapSourceError(f"map '{map_id}': missing layer(s) {missing} (give an empty list for none)")
+        bad_raw = sorted(set(raw_layers) - set(POLYGON_LAYERS))
+        if bad_raw:
+            raise MapSourceError(f"map '{map_id}': raw_layers {bad_raw} are not polygon layers ({POLYGON_LAYERS})")
         self._map_id = map_id
+        self._raw_layers = tuple(layer for layer in LAYERS if layer in raw_layers)
         self._records: dict[str, list[BaseGeometry]] = {}
         self._trees: dict[str, STRtree] = {}
         for layer, geoms in records.items():
@@ -103,12 +118,13 @@ class InMemoryMapSource(MapSource):
                         f"map '{map_id}': {layer}[{i}] must be one of {allowed}, "
                         f"got {getattr(g, 'geom_type', type(g).__name__)}"
                     )
-                if g.is_empty or not g.is_valid:
+                if g.is_empty or (not g.is_valid and layer not in self._raw_layers):
                     raise MapSourceError(
                         f"map '{map_id}': {layer}[{i}] is empty or invalid ({shapely.is_valid_reason(g)})"
                     )
             self._records[layer] = list(geoms)
-            self._trees[layer] = STRtree(self._records[layer])
+            indexed = [g if g.is_valid else shapely.make_valid(g) for g in self._records[layer]]
+            self._trees[layer] = STRtree(indexed)
         all_geoms = [g for geoms in self._records.values() for g in geoms]
         if not all_geoms:
             raise MapSourceError(f"map '{map_id}': no records at all")
@@ -125,6 +141,10 @@ class InMemoryMapSource(MapSource):
     @property
     def bounds(self) -> tuple[float, float, float, float]:
         return self._bounds
+
+    @property
+    def raw_layers(self) -> tuple[str, ...]:
+        return self._raw_layers
 
     def geometries(self, layer: str) -> list[BaseGeometry]:
         if layer not in self._records:
