@@ -55,7 +55,7 @@ def test_list_of_bases_is_laid_over_in_order(tmp_path):
         (["grid.xbound=[-30, 30, 0.7]"], r"grid\.xbound: extent 60 m is not a whole number"),
         (["grid.xbound=[-30, 30, 0.6]"], r"grid.*divisible by 8"),
         (["data.classes=kitti"], r"data\.classes: unknown class set 'kitti'"),
-        (["train.keep_checkpoints=best"], r"train\.keep_checkpoints: expected 'all' or 'last', got 'best'"),
+        (["train.keep_checkpoints=some"], r"train\.keep_checkpoints: expected 'all', 'last' or 'best', got 'some'"),
         (["seed.x=1"], r"'seed' is a value, not a section"),
         (["seed"], r"expected dotted\.key=value"),
     ],

@@ -32,7 +32,8 @@ def test_mutual_losses_by_hand():
     def bce(x, y):
         return -(y * math.log(1 / (1 + math.exp(-x))) + (1 - y) * math.log(1 - 1 / (1 + math.exp(-x))))
 
-    ref = (bce(0.25, 0.4) + bce(0.75, 0.6)) / 2  # the released code: BCE-with-logits on softmax outputs
+    # the released code: BCE-with-logits on the softmax outputs against the teacher's hard p > 0.5 mask
+    ref = (bce(0.25, 0.0) + bce(0.75, 1.0)) / 2
     assert math.isclose(mutual_loss(student, teacher, "reference").item(), ref, rel_tol=1e-5)
     assert mutual_loss(teacher.log(), teacher, "kl").abs() < 1e-6
 
@@ -80,3 +81,16 @@ def test_asl_sums_cameras_and_means_cells():
     assert math.isclose(asl_loss(logits, gt, valid).item(), 2 * math.log(4), rel_tol=1e-6)
     with pytest.raises(ValueError, match="asl_type"):
         asl_loss(logits, gt, valid, "focal")
+
+
+def test_asl_bce_is_the_released_form_pos_weight_and_one_mean():
+    # BCE-with-logits at logit 0 costs log 2 per negative and pos_weight * log 2 per positive; the
+    # released form takes one mean over every valid cell, channel and camera (not per camera, summed)
+    logits = torch.zeros(1, 2, 2, 1, 2)
+    gt = torch.zeros(1, 2, 2, 1, 2)
+    gt[:, :, 1] = 1.0  # channel 1 positive everywhere
+    valid = torch.ones(1, 2, 1, 2, dtype=torch.bool)
+    valid[0, 1, 0, 1] = False
+    expected = (2.13 + 1) * math.log(2) / 2
+    assert math.isclose(asl_loss(logits, gt, valid, "bce", 2.13).item(), expected, rel_tol=1e-6)
+    assert math.isclose(asl_loss(logits, gt, None, "bce", 1.0).item(), math.log(2), rel_tol=1e-6)

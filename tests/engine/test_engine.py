@@ -43,6 +43,30 @@ def test_train_writes_checkpoints_logs_and_config(trained_run):
     assert any(r.get("val/miou") for r in rows) and any(r.get("val/asl_miou") for r in rows)
 
 
+@pytest.mark.parametrize(("keep", "names"), [("last", ["last.ckpt"]), ("best", ["best.ckpt", "last.ckpt"])])
+def test_last_checkpoint_is_written_after_every_epoch(tiny_overrides, tmp_path, keep, names):
+    """A run killed after epoch 0 has its last.ckpt (every mode); best.ckpt is the epoch of the best val mIoU."""
+    import lightning as L
+
+    class Probe(L.Callback):
+        seen = None
+
+        def on_train_epoch_start(self, trainer, module):
+            if trainer.current_epoch == 1:
+                path = tmp_path / "checkpoints" / "last.ckpt"
+                self.seen = torch.load(path, map_location="cpu", weights_only=True)["epoch"] if path.is_file() else None
+
+    probe = Probe()
+    cfg = load_config("tiny-cpu", tiny_overrides + [f"train.keep_checkpoints={keep}"])
+    train(cfg, tmp_path, enable_progress_bar=False, callbacks=[probe])
+    assert probe.seen == 0
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == names
+    if keep == "best":
+        miou = [float(r["val/miou"]) for r in _csv(tmp_path) if r.get("val/miou")]
+        best = torch.load(tmp_path / "checkpoints" / "best.ckpt", map_location="cpu", weights_only=True)
+        assert best["epoch"] == int(np.argmax(miou))
+
+
 def test_eval_writes_metrics(trained_run, tmp_path, capsys):
     out = tmp_path / "eval"
     assert main(["eval", "--checkpoint", str(trained_run / "checkpoints" / "last.ckpt"), "--out", str(out)]) == 0
@@ -50,6 +74,27 @@ def test_eval_writes_metrics(trained_run, tmp_path, capsys):
     assert m["samples"] == 2 and m["split"] == "val" and len(m["iou"]) == 4 and len(m["cd"]) == 4
     assert m["line_width_m"] == 2 * 0.375
     assert "divider IoU | CD_p | CD_L | CD" in (out / "metrics.md").read_text()
+
+
+def test_eval_in_bf16_matches_fp32_and_names_its_device(trained_run, tmp_path, capsys):
+    """bf16 autocast (what `eval --device cuda` runs) against fp32, here on the CPU: the class maps agree
+    on >= 99.5% of the cells and mIoU within 0.01 (docs/training.md states the tolerance)."""
+    from bimapper.engine import Predictor, make_dataset
+    from bimapper.engine.evaluate import evaluate_checkpoint
+
+    ckpt = trained_run / "checkpoints" / "last.ckpt"
+    fp32 = evaluate_checkpoint(ckpt, precision="fp32")
+    bf16 = evaluate_checkpoint(ckpt, precision="bf16")
+    assert fp32["precision"] == "fp32" and bf16["precision"] == "bf16" and fp32["device"] == "cpu"
+    assert abs(fp32["miou"] - bf16["miou"]) <= 0.01
+    a, b = Predictor.from_checkpoint(ckpt, precision="fp32"), Predictor.from_checkpoint(ckpt, precision="bf16")
+    batch = collate([make_dataset(a.cfg, "val")[i] for i in range(2)])
+    agree = (a.forward(batch)["bev_logits"].argmax(1) == b.forward(batch)["bev_logits"].argmax(1)).float().mean()
+    assert agree >= 0.995, agree
+    if not torch.cuda.is_available():
+        capsys.readouterr()
+        assert main(["eval", "--checkpoint", str(ckpt), "--device", "cuda", "--out", str(tmp_path / "e")]) != 0
+        assert "--device: 'cuda' asked for, but this torch sees no CUDA GPU" in capsys.readouterr().err
 
 
 def test_eval_gt_as_pred_is_perfect(trained_run, tiny_overrides, tmp_path, capsys):
@@ -180,20 +225,33 @@ def test_checkpoint_rebuilds_without_its_rig_file(tiny_overrides, tmp_path, caps
     assert np.load(tmp_path / "pred" / "bev_index.npy").shape == (80, 160)
 
 
-def test_resume_restores_optimizer_schedule_and_rng(tiny_overrides, tmp_path):
-    """Resumed at epoch 1 from the epoch-0 checkpoint, the first step of epoch 1 sees the state of an
-    uninterrupted run: Adam's moments, the LR after the milestone (x0.1), the numpy and Python RNG
-    states; the torch RNG is the checkpoint's (an uninterrupted run has drawn one DataLoader seed from it
-    by then: docs/training.md)."""
+def test_checkpoint_of_a_pretrained_run_rebuilds_without_the_imagenet_weights(trained_run, tmp_path):
+    """A checkpoint whose config asks for ImageNet trunks from a file that is gone loads from its own weights."""
+    from bimapper.engine import Predictor
+
+    ckpt = torch.load(trained_run / "checkpoints" / "last.ckpt", map_location="cpu", weights_only=True)
+    encoder = ckpt[CHECKPOINT_KEY]["config"]["model"]["encoder"]
+    encoder.update(pretrained=True, weights_path=str(tmp_path / "gone" / "regnetx_004.pth"))
+    torch.save(ckpt, tmp_path / "pretrained.ckpt")
+    predictor = Predictor.from_checkpoint(tmp_path / "pretrained.ckpt")
+    state = predictor.model.state_dict()
+    assert len(state) > 100 and all(torch.equal(v, ckpt["state_dict"]["model." + k]) for k, v in state.items())
+
+
+def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tiny_overrides, tmp_path):
+    """Resumed at epoch 1 from the epoch-0 checkpoint, a CPU run is the uninterrupted run bit for bit:
+    the sample order of every epoch, Adam's moments, the LR after the milestone (x0.1), the torch /
+    numpy / Python RNG states, the validation metrics and the final weights."""
     import random
 
     import lightning as L
 
     class Probe(L.Callback):
         def __init__(self):
-            self.seen = None
+            self.seen, self.batches, self.val = None, {}, {}
 
         def on_train_batch_start(self, trainer, module, batch, batch_idx):
+            self.batches.setdefault(trainer.current_epoch, []).append(batch["images"].double().sum().item())
             if trainer.current_epoch == 1 and self.seen is None:
                 opt = trainer.optimizers[0]
                 self.seen = {
@@ -204,22 +262,30 @@ def test_resume_restores_optimizer_schedule_and_rng(tiny_overrides, tmp_path):
                     "torch": torch.get_rng_state().clone(),
                 }
 
-    from lightning.pytorch.callbacks import ModelCheckpoint
+        def on_validation_end(self, trainer, module):
+            self.val[trainer.current_epoch] = float(trainer.callback_metrics["val/miou"])
 
-    cfg = load_config("tiny-cpu", tiny_overrides + ["train.epochs=2", "train.milestones=[1]", "train.gamma=0.1"])
+    overrides = ["train.epochs=3", "train.milestones=[1]", "train.gamma=0.1", "train.samples_per_epoch=4"]
+    cfg = load_config("tiny-cpu", tiny_overrides + overrides + ["data.synthetic.scenes={train: 3, val: 1, test: 1}"])
     full, resumed = Probe(), Probe()
-    keep = ModelCheckpoint(dirpath=str(tmp_path / "ckpt"), save_top_k=-1, filename="e{epoch}")
-    train(cfg, tmp_path / "full", enable_progress_bar=False, callbacks=[full, keep], logger=False)
-    first = sorted((tmp_path / "ckpt").glob("*.ckpt"))[0]
-    ckpt = torch.load(first, map_location="cpu", weights_only=True)
-    assert ckpt["epoch"] == 0
-    train(cfg, tmp_path / "resumed", resume=str(first), enable_progress_bar=False, callbacks=[resumed], logger=False)
+    _, task_full = train(cfg, tmp_path / "full", enable_progress_bar=False, callbacks=[full])
+    first = tmp_path / "full" / "checkpoints" / "epoch000.ckpt"  # train.keep_checkpoints: all
+    assert torch.load(first, map_location="cpu", weights_only=True)["epoch"] == 0
+    _, task_resumed = train(
+        cfg, tmp_path / "resumed", resume=str(first), enable_progress_bar=False, callbacks=[resumed]
+    )
+    assert sorted(resumed.batches) == [1, 2] and len(full.batches[1]) == 2  # 4 samples, batch 2
+    assert full.batches[0] != full.batches[1]  # the order changes from epoch to epoch
+    assert {e: full.batches[e] for e in (1, 2)} == resumed.batches  # epoch k's order, also after resume
     a, b = full.seen, resumed.seen
     assert abs(a["lr"] - 0.1 * cfg.train.lr) < 1e-12 and b["lr"] == a["lr"]
     for x, y in zip(a["exp_avg"], b["exp_avg"], strict=True):
         assert x.abs().sum() > 0 and torch.equal(x, y)
     assert np.array_equal(a["numpy"], b["numpy"]) and a["python"] == b["python"]
-    assert torch.equal(b["torch"], ckpt[CHECKPOINT_KEY]["rng"]["torch"])
+    assert torch.equal(a["torch"], b["torch"])
+    assert resumed.val == {e: full.val[e] for e in (1, 2)}
+    final_a, final_b = task_full.model.state_dict(), task_resumed.model.state_dict()
+    assert all(torch.equal(final_a[k], final_b[k]) for k in final_a)
 
 
 def test_viz_prediction_panel(trained_run, tmp_path, capsys):
@@ -256,13 +322,28 @@ def test_resume_continues_at_the_next_epoch(tiny_overrides, tmp_path):
 
 @pytest.mark.slow
 def test_ddp_two_cpu_processes(tiny_overrides, tmp_path):
-    sets = sum([["--set", o] for o in tiny_overrides + ["train.devices=2", "train.accelerator=cpu"]], [])
+    """2 gloo processes: train.samples_per_epoch holds (global, not per rank), and the logged validation
+    mIoU, pooled over the ranks on an odd number of samples (no padding), equals `bimapper eval` of the
+    same checkpoint on the same samples."""
+    from bimapper.engine.evaluate import evaluate_checkpoint
+
+    extra = ["train.devices=2", "train.accelerator=cpu", "data.synthetic.scenes={train: 2, val: 2, test: 1}"]
+    extra += ["train.samples_per_epoch=2", "train.val_samples=3"]
+    sets = sum([["--set", o] for o in tiny_overrides + extra], [])
     cmd = [sys.executable, "-m", "bimapper.cli", "train", "--config", "tiny-cpu", *sets, "--out", str(tmp_path)]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
     assert done.returncode == 0, done.stderr[-3000:]
-    assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
     assert "trained 2 epochs" in done.stdout
+    last = tmp_path / "checkpoints" / "last.ckpt"
+    # 2 samples per epoch over 2 ranks at batch 1 each: one step per epoch (Lightning's own sampler swap
+    # would have taken the whole 4-sample split: two)
+    assert torch.load(last, map_location="cpu", weights_only=True)["global_step"] == 2
+    logged = [float(r["val/miou"]) for r in _csv(tmp_path) if r.get("val/miou")]
+    assert len(logged) == 2
+    evaluated = evaluate_checkpoint(last, limit=3)
+    assert evaluated["samples"] == 3
+    assert abs(logged[-1] - evaluated["miou"]) < 1e-6, (logged, evaluated["miou"])
 
 
 @pytest.mark.slow
@@ -289,3 +370,19 @@ def test_overfit_one_batch(tiny_overrides):
             if best >= 0.9:
                 break
     assert best >= 0.9, f"IoU {best:.3f} after {step} steps"
+
+
+def test_export_weights_is_smaller_and_predicts_the_same(trained_run, tmp_path, capsys):
+    from bimapper.engine import Predictor
+
+    ckpt = trained_run / "checkpoints" / "last.ckpt"
+    out = tmp_path / "shared" / "model.pt"
+    assert main(["export-weights", "--checkpoint", str(ckpt), "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    saved = torch.load(out, map_location="cpu", weights_only=True)
+    assert set(saved) == {"state_dict", CHECKPOINT_KEY} and "rng" not in saved[CHECKPOINT_KEY]
+    assert out.stat().st_size < 0.6 * ckpt.stat().st_size  # no Adam moments (2 x the weights)
+    a, b = Predictor.from_checkpoint(ckpt), Predictor.from_checkpoint(out)
+    batch = collate([make_dataset(a.cfg, "val")[0]])
+    assert torch.equal(a.forward(batch)["bev_logits"], b.forward(batch)["bev_logits"])
+    assert main(["eval", "--checkpoint", str(out), "--out", str(tmp_path / "eval")]) == 0

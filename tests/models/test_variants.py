@@ -120,3 +120,40 @@ def test_no_cuda_calls_in_the_package():
     src = pathlib.Path(__file__).resolve().parents[2] / "src" / "bimapper"
     offenders = [str(p) for p in src.rglob("*.py") if ".cuda(" in p.read_text()]
     assert offenders == []
+
+
+@pytest.mark.parametrize("name", ["paper", "nuscenes-paper", "cam2bev-paper", "synthetic", "cam2bev-reference"])
+def test_paper_configs_start_from_imagenet_trunks_as_the_paper(name):
+    enc = load_config(name).model.encoder
+    assert enc.name == "efficientnet_b0" and enc.pretrained and enc.drop_path_rate == 0.2
+    assert not load_config(name, ["model.encoder.pretrained=false"]).model.encoder.pretrained  # the opt-out
+
+
+@pytest.mark.parametrize("name", ["tiny-cpu", "synthetic-demo", "cam2bev-tiny", "nuscenes-mini"])
+def test_cpu_presets_need_no_download(name):
+    assert not load_config(name).model.encoder.pretrained
+
+
+def test_stochastic_depth_reaches_the_trunk():
+    model = build_model(load_config(None, ["model.name=gv_only", "model.aml.mode=off"]))
+    rates = [m.drop_prob for m in model.gv.encoder.trunk.modules() if type(m).__name__ == "DropPath"]
+    assert rates and max(rates) == pytest.approx(0.2, abs=0.02)  # timm ramps it linearly over the blocks
+
+
+def test_lv_unet_matches_the_released_width():
+    cfg = load_config(None, ["model.name=lv_only", "model.aml.mode=off"])
+    unet = build_model(cfg).lv.unet
+    # 6 cameras x (1x1 64->128, 1x1 128->128, 3x3 192->128, 3x3 128->128, 3x3 192->64, 3x3 64->64) + BN
+    assert sum(p.numel() for p in unet.parameters()) == 3_251_712
+    assert [m.p for m in unet.modules() if isinstance(m, torch.nn.Dropout)] == [0.5, 0.5]
+
+
+def test_decoder_up_path_keeps_the_default_init():
+    # Kaiming fan-out on the up path and head (as before) started the logits at std ~5.2 on unit input
+    from bimapper.models.decoder import BEVDecoder
+
+    torch.manual_seed(0)
+    decoder = BEVDecoder(64, 4, load_config(None).model.decoder).train()
+    with torch.no_grad():
+        std = decoder(torch.randn(2, 64, 64, 128)).std().item()
+    assert std < 1.0, std

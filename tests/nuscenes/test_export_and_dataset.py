@@ -102,9 +102,14 @@ def test_paper_config_reads_the_export(export_root):
             "data.nuscenes.splits={train: mini_train, val: mini_val, test: mini_val}",
         ],
     )
-    sample = make_dataset(cfg, "val")[0]
+    ds = make_dataset(cfg, "val")
+    sample = ds[0]
     assert sample["images"].shape == (6, 3, 128, 352) and sample["bev_gt"].shape == (4, 200, 400)
     assert sample["camplane_gt"].shape == (6, 4, 32, 88) and sample["meta"]["dataset"] == "nuscenes"
+    # the LV stream's IPM source is the full-resolution image with its own (native) K, as the paper
+    assert sample["images_ipm"].shape == (6, 3, 900, 1600)
+    k_native = ds.dataset.records[0]["intrinsics"]
+    np.testing.assert_allclose(sample["intrinsics_ipm"].numpy(), np.stack(k_native), rtol=1e-6)
 
 
 def test_prepare_gt_train_and_eval_with_the_nuscenes_config(export_root, tmp_path, capsys):

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import torch
 
-from bimapper.config import Config
+from bimapper.config import Config, with_overrides
 
 __all__ = ["BenchOptions", "run_benchmark", "BENCHMARKS"]
 
@@ -37,6 +37,7 @@ def run_benchmark(what: str, cfg: Config, opt: BenchOptions) -> tuple[str, dict]
 def _model(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     from bimapper.bench.model import model_report, time_model
 
+    cfg = with_overrides(cfg, ["model.encoder.pretrained=false"])  # sizes and timings do not depend on weights
     report = model_report(cfg)
     lines = [
         f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "

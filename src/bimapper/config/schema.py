@@ -158,6 +158,7 @@ class EncoderConfig:
     name: str = "efficientnet_b0"
     pretrained: bool = False  # ImageNet weights: from weights_path, else the timm / Hugging Face cache
     weights_path: str | None = None  # a local timm state dict (.pth / .safetensors) for pretrained
+    drop_path_rate: float = 0.2  # stochastic depth in the trunk (the released code's EfficientNet-B0: 0.2)
 
 
 @dataclass
@@ -175,7 +176,8 @@ class LVConfig:
 
     kind: str = "camplane"  # a registered LV stream (bimapper.models.streams.LV_STREAMS)
     ipm_sample_shape: tuple[int, int] | None = None  # sample IPM finer (paper: 400 x 800), then area-downsample
-    dropout: float = 0.1  # dropout of the U-Net's 1/16 1x1 convs
+    unet_channels: int | None = 128  # width of the U-Net's 1/16 and 1/8 levels (released code: 128); None = C
+    dropout: float = 0.5  # dropout after each of the U-Net's two 1/16 1x1 convs (released code: 0.5)
     merge: Literal["valid_max", "reference"] = "valid_max"  # reference: max including zeros (released code)
 
 
@@ -277,12 +279,15 @@ class TrainConfig:
     num_nodes: int = 1
     precision: str = "auto"  # auto: bf16-mixed on GPU, 32-true on CPU
     log_every_n_steps: int = 10
+    sync_batchnorm: bool = False  # multi-GPU: BatchNorm statistics over all GPUs' samples (docs/training.md)
     channels_last: bool = True  # NHWC layout for the convolutions (oneDNN on CPU, tensor cores on GPU)
-    keep_checkpoints: str = "all"  # all: one per epoch + last.ckpt; last: only last.ckpt
+    keep_checkpoints: str = "all"  # last.ckpt after every epoch, plus all: one per epoch; best: best.ckpt (val mIoU)
 
     def validate(self, key: str) -> None:
-        if self.keep_checkpoints not in ("all", "last"):
-            raise ConfigError(f"{key}.keep_checkpoints: expected 'all' or 'last', got {self.keep_checkpoints!r}")
+        if self.keep_checkpoints not in ("all", "last", "best"):
+            raise ConfigError(
+                f"{key}.keep_checkpoints: expected 'all', 'last' or 'best', got {self.keep_checkpoints!r}"
+            )
         if self.epochs < 1 or self.batch_size < 1 or self.devices < 1:
             raise ConfigError(f"{key}: epochs, batch_size and devices must be >= 1")
         if self.batch_size % (self.devices * self.num_nodes):

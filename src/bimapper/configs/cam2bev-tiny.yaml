@@ -6,6 +6,8 @@ name: cam2bev-tiny
 data:
   image_size_hw: [64, 128]
 model:
+  encoder:
+    pretrained: false  # cam2bev-paper (laid over tiny-cpu) asks for ImageNet weights; this CPU preset does not
   gv:
     hidden: 256
 train:

@@ -14,6 +14,9 @@ data:
   nuscenes:
     version: v1.0-trainval
     splits: {train: train, val: val, test: val}
+    # the LV stream's IPM source: the full-resolution image, as the paper (at the 128 x 352 model
+    # image the 15-29 m range of CAM_FRONT spans about 6 image rows instead of about 37)
+    ipm_size_hw: [900, 1600]
 model:
   lv:
     ipm_sample_shape: [400, 800]  # the paper: IPM sampled at 400 x 800, area-downsampled to 128 x 352

@@ -18,6 +18,11 @@ model:
   channels: 32
   encoder:
     name: regnetx_004
+    pretrained: false  # CPU preset: nothing to download (the demo runs offline)
+    drop_path_rate: 0.0
+  lv:
+    unet_channels: 32  # = C (the paper size's 128 is 2 C)
+    dropout: 0.1
   decoder:
     widths: [32, 64, 128]
     up_channels: [64, 32]

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import lightning as L
 import torch
-from torch.utils.data import DataLoader, RandomSampler, Subset
+from torch.utils.data import DataLoader, Subset
 
 from bimapper.config import Config
 from bimapper.data.batch import collate
 from bimapper.engine.datasets import gt_provider, open_dataset
+from bimapper.engine.sampling import EpochSampler, ShardSampler
 from bimapper.gt.provider import WithGT
 
 __all__ = ["BiMapperData", "make_dataset"]
@@ -22,33 +23,42 @@ def make_dataset(cfg: Config, split: str) -> torch.utils.data.Dataset:
 
 
 class BiMapperData(L.LightningDataModule):
+    """Train and validation loaders with this project's samplers (:mod:`bimapper.engine.sampling`):
+    ``train.samples_per_epoch`` global samples per epoch in an order fixed by (seed, epoch), sharded
+    over the ranks; the validation split sharded so that every sample is seen exactly once. The
+    trainer must run with ``use_distributed_sampler=False`` (:func:`bimapper.engine.train.make_trainer`)."""
+
     def __init__(self, cfg: Config) -> None:
         super().__init__()
         self.cfg = cfg
         self.per_device = cfg.train.batch_size // (cfg.train.devices * cfg.train.num_nodes)
 
-    def _loader(self, ds, sampler=None, shuffle: bool = False) -> DataLoader:
+    def _rank_world(self) -> tuple[int, int]:
+        trainer = getattr(self, "trainer", None)
+        return (trainer.global_rank, trainer.world_size) if trainer is not None else (0, 1)
+
+    def _loader(self, ds, sampler, generator: torch.Generator) -> DataLoader:
         workers = self.cfg.train.num_workers
         return DataLoader(
             ds,
             batch_size=self.per_device,
             sampler=sampler,
-            shuffle=shuffle if sampler is None else None,
             num_workers=workers,
             collate_fn=collate,
             persistent_workers=workers > 0,
             drop_last=False,
+            generator=generator,  # worker base seeds from here: the global torch RNG stays untouched
         )
 
     def train_dataloader(self) -> DataLoader:
         ds = make_dataset(self.cfg, "train")
-        n = self.cfg.train.samples_per_epoch
-        gen = torch.Generator().manual_seed(self.cfg.seed)
-        sampler = RandomSampler(ds, replacement=False, num_samples=min(n, len(ds)) if n else None, generator=gen)
-        return self._loader(ds, sampler)
+        rank, world = self._rank_world()
+        sampler = EpochSampler(len(ds), self.cfg.train.samples_per_epoch, self.cfg.seed, rank, world)
+        return self._loader(ds, sampler, sampler.generator)
 
     def val_dataloader(self) -> DataLoader:
         ds = make_dataset(self.cfg, "val")
         if self.cfg.train.val_samples:
             ds = Subset(ds, range(min(self.cfg.train.val_samples, len(ds))))
-        return self._loader(ds)
+        rank, world = self._rank_world()
+        return self._loader(ds, ShardSampler(len(ds), rank, world), torch.Generator().manual_seed(self.cfg.seed))

@@ -54,6 +54,9 @@ def evaluate(
         metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
     result = metrics.compute()
     res = grid.res[0]
+    if predictor is not None and not gt_as_pred:
+        result["device"] = str(predictor.device)
+        result["precision"] = "bf16" if predictor.autocast_dtype is not None else "fp32"
     result.update(
         {
             "dataset": cfg.data.dataset,
@@ -84,10 +87,11 @@ def evaluate_checkpoint(
     limit: int | None = None,
     gt_as_pred: bool = False,
     device: str = "cpu",
+    precision: str = "auto",
 ) -> dict[str, Any]:
     """:func:`evaluate` of a checkpoint file on its own config (with dotted ``overrides``, e.g. another
-    ``data.root``)."""
-    predictor = Predictor.from_checkpoint(checkpoint, device)
+    ``data.root``), on ``device`` (``cuda`` runs bf16 autocast unless ``precision="fp32"``)."""
+    predictor = Predictor.from_checkpoint(checkpoint, device, precision)
     cfg = with_overrides(predictor.cfg, overrides)
     return evaluate(predictor, cfg, split, out_dir, gt_as_pred, limit, str(checkpoint))
 

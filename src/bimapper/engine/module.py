@@ -15,11 +15,18 @@ from bimapper.config import Config, config_from_dict, to_data, with_overrides
 from bimapper.data.classes import get_class_set
 from bimapper.errors import BimapperError
 from bimapper.losses import BiMapperLoss
-from bimapper.metrics import BEVMetrics, IoUAccumulator
+from bimapper.metrics import IoUAccumulator
 from bimapper.models import build_model
 from bimapper.rigs import Rig, load_rig, rig_from_dict
 
-__all__ = ["BiMapperTask", "CHECKPOINT_KEY", "build_train_model", "make_optimizer", "read_checkpoint"]
+__all__ = [
+    "BiMapperTask",
+    "CHECKPOINT_KEY",
+    "build_train_model",
+    "export_weights",
+    "make_optimizer",
+    "read_checkpoint",
+]
 
 CHECKPOINT_KEY = "bimapper"
 
@@ -48,15 +55,20 @@ def _rng_state() -> dict[str, Any]:
     """RNG states as plain types and tensors (what ``torch.load(weights_only=True)`` accepts)."""
     kind, keys, pos, has_gauss, cached = np.random.get_state()
     version, internal, gauss = random.getstate()
-    return {
+    state = {
         "torch": torch.get_rng_state(),
         "numpy": [kind, torch.from_numpy(keys.astype(np.int64)), int(pos), int(has_gauss), float(cached)],
         "python": [version, list(internal), gauss],
     }
+    if torch.cuda.is_available() and torch.cuda.is_initialized():
+        state["cuda"] = torch.cuda.get_rng_state()  # this process's device (dropout on the GPU draws from it)
+    return state
 
 
 def _set_rng_state(rng: dict[str, Any]) -> None:
     torch.set_rng_state(rng["torch"])
+    if "cuda" in rng and torch.cuda.is_available():
+        torch.cuda.set_rng_state(rng["cuda"])
     kind, keys, pos, has_gauss, cached = rng["numpy"]
     np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))
     version, internal, gauss = rng["python"]
@@ -75,8 +87,9 @@ class BiMapperTask(L.LightningModule):
         self.loss = BiMapperLoss(cfg)
         self.classes = get_class_set(cfg.data.classes)
         self.grid = cfg.grid.build()
-        self._val: BEVMetrics | None = None
+        self._val: IoUAccumulator | None = None
         self._val_plane: IoUAccumulator | None = None
+        self._val_loss = torch.zeros(2, dtype=torch.float64)
         self._resume_rng: dict[str, Any] | None = None  # a resumed checkpoint's RNG, until its epoch starts
 
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
@@ -98,13 +111,15 @@ class BiMapperTask(L.LightningModule):
         return losses["loss"]
 
     def on_validation_epoch_start(self) -> None:
-        self._val = BEVMetrics(self.classes, self.grid, chamfer=False)
+        self._val = IoUAccumulator(self.classes.num_classes, list(self.classes.scored))
         self._val_plane = IoUAccumulator(self.classes.num_classes, list(self.classes.scored))
+        self._val_loss = torch.zeros(2, dtype=torch.float64)  # sum of per-sample losses, samples
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:
         out = self.model(batch)
         losses = self.loss(out, batch, self.current_epoch)
-        self.log("val/loss", losses["loss"], batch_size=batch["images"].shape[0], sync_dist=True)
+        bs = batch["images"].shape[0]
+        self._val_loss += torch.tensor([float(losses["loss"]) * bs, bs], dtype=torch.float64)
         self._val.update(out["bev_logits"].float(), batch["bev_gt"], batch.get("bev_valid"))
         if "camplane_logits" in out and "camplane_gt" in batch:
             logits = out["camplane_logits"].float().flatten(0, 1)
@@ -112,12 +127,21 @@ class BiMapperTask(L.LightningModule):
             self._val_plane.update(logits, gt.permute(0, 3, 1, 2), batch["camplane_valid"].flatten(0, 1))
 
     def on_validation_epoch_end(self) -> None:
+        # intersections, unions and loss sums pooled over the ranks (each sample is on exactly one rank:
+        # engine/sampling.ShardSampler), so the logged IoU is the split's, as `bimapper eval` computes it;
+        # one collective on every rank, never a conditional one
+        parts = [self._val.inter, self._val.union, self._val_plane.inter, self._val_plane.union, self._val_loss]
+        flat = torch.cat([p.flatten() for p in parts]).to(self.device)
+        pooled = self.trainer.strategy.reduce(flat, reduce_op="sum").cpu().double()
+        for p in parts:
+            p.copy_(pooled[: p.numel()].view_as(p))
+            pooled = pooled[p.numel() :]
         metrics = self._val.compute()
-        self.log("val/miou", metrics.get("miou", 0.0), sync_dist=True)
-        for i in self.classes.scored:
-            self.log(f"val/iou_{self.classes.names[i]}", metrics["iou"][i], sync_dist=True)
-        if self._val_plane.union.sum() > 0:
-            self.log("val/asl_miou", self._val_plane.compute()["miou"], sync_dist=True)
+        log = {"val/loss": float(self._val_loss[0] / self._val_loss[1].clamp_min(1)), "val/miou": metrics["miou"]}
+        log.update({f"val/iou_{self.classes.names[i]}": metrics["iou"][i] for i in self.classes.scored})
+        if self._val_plane.union.sum() > 0:  # the same on every rank after pooling
+            log["val/asl_miou"] = self._val_plane.compute()["miou"]
+        self.log_dict(log, sync_dist=False)  # already global: identical on every rank
 
     def configure_optimizers(self):
         t = self.cfg.train
@@ -169,3 +193,19 @@ def read_checkpoint(path: str | Path, map_location: str = "cpu") -> dict[str, An
     if not isinstance(ckpt, dict) or CHECKPOINT_KEY not in ckpt or "state_dict" not in ckpt:
         raise BimapperError(f"{path} is not a bimapper checkpoint (no '{CHECKPOINT_KEY}' payload or state_dict)")
     return ckpt
+
+
+def export_weights(checkpoint: str | Path, out: str | Path) -> Path:
+    """Write a weights-only copy of a training checkpoint to ``out`` for sharing: the model weights and
+    the bimapper payload (config, classes, grid, rig, version), without the optimiser state, the loops'
+    progress and the RNG state. :meth:`BiMapperTask.from_checkpoint` (``eval``, ``predict``) loads it
+    like the original; it cannot resume training. Written atomically (temp file + rename)."""
+    ckpt = read_checkpoint(checkpoint)
+    payload = {k: v for k, v in ckpt[CHECKPOINT_KEY].items() if k != "rng"}
+    payload["exported_from"] = {"epoch": int(ckpt.get("epoch", -1)), "global_step": int(ckpt.get("global_step", -1))}
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    torch.save({"state_dict": ckpt["state_dict"], CHECKPOINT_KEY: payload}, tmp)
+    tmp.replace(out)
+    return out

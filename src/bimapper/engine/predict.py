@@ -26,7 +26,9 @@ from bimapper.geometry import BEVGrid
 from bimapper.rigs import Rig
 from bimapper.viz.gt import colour_index
 
-__all__ = ["Prediction", "Predictor"]
+__all__ = ["PRECISIONS", "Prediction", "Predictor"]
+
+PRECISIONS = ("auto", "bf16", "fp32")
 
 
 @dataclass(frozen=True)
@@ -62,29 +64,51 @@ class Predictor:
 
     ``forward(batch)`` is the one "eval mode, no grad, on the model's device" forward every caller
     uses; ``predict(images, rig)`` checks the rig against the trained one, resizes the images to the
-    model input and rescales K with them.
+    model input and rescales K with them. ``precision``: ``auto`` runs bf16 autocast on a GPU (as
+    training does) and fp32 elsewhere; ``bf16`` / ``fp32`` force one.
     """
 
-    def __init__(self, model: torch.nn.Module, cfg: Config, rig: Rig) -> None:
+    def __init__(self, model: torch.nn.Module, cfg: Config, rig: Rig, precision: str = "auto") -> None:
+        if precision not in PRECISIONS:
+            raise ConfigError(f"precision: '{precision}' is not one of {', '.join(PRECISIONS)}")
         self.model, self.cfg, self.rig = model.eval(), cfg, rig
         self.classes = get_class_set(cfg.data.classes)
         self.grid = cfg.grid.build()
+        self.precision = precision
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, device: str | torch.device = "cpu") -> Predictor:
+    def from_checkpoint(
+        cls, path: str | Path, device: str | torch.device = "cpu", precision: str = "auto"
+    ) -> Predictor:
         """Load ``path`` (weights, config and the rig stored in it; no other file is read) onto ``device``."""
+        try:
+            device = torch.device(device)
+        except RuntimeError as exc:
+            raise ConfigError(f"--device: '{device}' is not a torch device ({exc})") from None
+        if device.type == "cuda" and not torch.cuda.is_available():
+            raise ConfigError(f"--device: '{device}' asked for, but this torch sees no CUDA GPU (use --device cpu)")
         task = BiMapperTask.from_checkpoint(str(path))
-        return cls(task.model.to(device), task.cfg, task.rig)
+        return cls(task.model.to(device), task.cfg, task.rig, precision)
 
     @property
     def device(self) -> torch.device:
         return next(self.model.parameters()).device
 
+    @property
+    def autocast_dtype(self) -> torch.dtype | None:
+        """bf16 where the forward runs under autocast, else None (fp32)."""
+        if self.precision == "bf16" or (self.precision == "auto" and self.device.type == "cuda"):
+            return torch.bfloat16
+        return None
+
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
-        """The model's outputs for a collated ``batch`` (moved to the model's device)."""
+        """The model's outputs for a collated ``batch`` (moved to the model's device); logits are
+        returned in fp32 also under bf16 autocast."""
         self.model.eval()
-        with torch.no_grad():
-            return self.model(to_device(batch, self.device))
+        dtype = self.autocast_dtype
+        with torch.no_grad(), torch.autocast(self.device.type, dtype=dtype or torch.float32, enabled=dtype is not None):
+            out = self.model(to_device(batch, self.device))
+        return {k: v.float() if v.is_floating_point() else v for k, v in out.items()}
 
     def check_rig(self, rig: Rig) -> None:
         """Refuse a rig whose cameras differ from the trained rig's in count, names or order."""

@@ -14,7 +14,7 @@ from bimapper.config import Config, save_config
 from bimapper.engine.data import BiMapperData
 from bimapper.engine.module import BiMapperTask
 
-__all__ = ["make_trainer", "train"]
+__all__ = ["checkpoint_callbacks", "make_trainer", "train"]
 
 
 def _precision(cfg: Config) -> str:
@@ -23,8 +23,21 @@ def _precision(cfg: Config) -> str:
     return "bf16-mixed" if torch.cuda.is_available() and cfg.train.accelerator in ("auto", "gpu", "cuda") else "32-true"
 
 
+def checkpoint_callbacks(folder: Path, keep: str) -> list[ModelCheckpoint]:
+    """``last.ckpt`` rewritten after every epoch in every mode; ``all`` adds one file per epoch
+    (``epochNNN.ckpt``), ``best`` adds ``best.ckpt``, the epoch of the highest validation mIoU."""
+    common = dict(dirpath=str(folder), auto_insert_metric_name=False, enable_version_counter=False)
+    if keep == "all":  # every epoch is saved, so Lightning's save_last follows every epoch too
+        return [ModelCheckpoint(filename="epoch{epoch:03d}", save_top_k=-1, save_last=True, **common)]
+    last = ModelCheckpoint(filename="last", save_top_k=1, monitor=None, **common)  # top-1 of no metric: the latest
+    if keep == "last":
+        return [last]
+    return [last, ModelCheckpoint(filename="best", save_top_k=1, monitor="val/miou", mode="max", **common)]
+
+
 def make_trainer(cfg: Config, run_dir: Path, **overrides) -> L.Trainer:
-    """A trainer writing checkpoints, TensorBoard and CSV logs under ``run_dir``."""
+    """A trainer writing checkpoints, TensorBoard and CSV logs under ``run_dir``; ``overrides`` are
+    Trainer arguments (``callbacks`` are added to the checkpoint and LR callbacks)."""
     t = cfg.train
     strategy = "auto"
     if t.devices * t.num_nodes > 1:
@@ -44,19 +57,13 @@ def make_trainer(cfg: Config, run_dir: Path, **overrides) -> L.Trainer:
             TensorBoardLogger(str(run_dir), name="tensorboard", version=""),
             CSVLogger(str(run_dir), name="csv", version=""),
         ],
-        callbacks=[
-            ModelCheckpoint(
-                dirpath=str(run_dir / "checkpoints"),
-                save_last=True,
-                save_top_k=-1 if t.keep_checkpoints == "all" else 0,
-                filename="epoch{epoch:03d}",
-                auto_insert_metric_name=False,
-            ),
-            LearningRateMonitor(logging_interval="epoch"),
-        ],
+        callbacks=[*checkpoint_callbacks(run_dir / "checkpoints", t.keep_checkpoints), LearningRateMonitor("epoch")],
         enable_progress_bar=True,
         num_sanity_val_steps=0,
+        use_distributed_sampler=False,  # BiMapperData shards by itself (engine/sampling.py)
+        sync_batchnorm=t.sync_batchnorm,
     )
+    kwargs["callbacks"] += overrides.pop("callbacks", [])  # added to the run's own, never replacing them
     kwargs.update(overrides)
     return L.Trainer(**kwargs)
 

@@ -45,7 +45,11 @@ class BiMapperLoss:
         total = terms["bev"]
         if "camplane_logits" in outputs and "camplane_gt" in batch:
             terms["asl"] = asl_loss(
-                outputs["camplane_logits"], batch["camplane_gt"], batch.get("camplane_valid"), lc.asl_type
+                outputs["camplane_logits"],
+                batch["camplane_gt"],
+                batch.get("camplane_valid"),
+                lc.asl_type,
+                lc.bev_pos_weight,
             )
             total = total + lc.asl_weight * terms["asl"]
         if "aml_gv_logits" in outputs:

@@ -37,7 +37,8 @@ def mutual_loss(student_logits: torch.Tensor, teacher_probs: torch.Tensor, kind:
         student_logits: ``(B, 2, Y, X)`` background/foreground logits.
         teacher_probs: ``(B, 2, Y, X)`` teacher probabilities (detached here again).
         kind: ``ce`` against the teacher's hard mask (paper best), ``kl`` / ``l2`` against its soft
-            probabilities, ``reference`` the released code's BCE-with-logits applied to softmax outputs.
+            probabilities, ``reference`` the released code's form: BCE-with-logits applied to the
+            student's softmax outputs against the teacher's hard mask (teacher probability > 0.5).
     Returns:
         scalar, mean over cells.
     """
@@ -50,7 +51,7 @@ def mutual_loss(student_logits: torch.Tensor, teacher_probs: torch.Tensor, kind:
     if kind == "l2":
         return F.mse_loss(student_logits.softmax(dim=1), teacher)
     if kind == "reference":
-        return F.binary_cross_entropy_with_logits(student_logits.softmax(dim=1), teacher)
+        return F.binary_cross_entropy_with_logits(student_logits.softmax(dim=1), (teacher > 0.5).to(teacher.dtype))
     raise ValueError(f"model.aml.loss: unknown kind '{kind}'")
 
 

@@ -27,20 +27,29 @@ def bev_bce(
     return (per * mask).sum() / (mask.sum() * per.shape[1]).clamp_min(1)
 
 
-def asl_loss(logits: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor | None, kind: str = "ce") -> torch.Tensor:
-    """Camera-plane loss: per camera the mean over valid cells, summed over cameras.
+def asl_loss(
+    logits: torch.Tensor, gt: torch.Tensor, valid: torch.Tensor | None, kind: str = "ce", pos_weight: float = 2.13
+) -> torch.Tensor:
+    """Camera-plane loss.
 
     Args:
         logits: ``(B, N, K, Xc, Zc)``; gt: ``(B, N, K, Xc, Zc)`` soft coverage; valid: ``(B, N, Xc, Zc)``.
-        kind: ``ce`` (cross-entropy against the soft targets) or ``bce`` (the released code's form).
+        kind: ``ce``: cross-entropy against the soft targets, per camera the mean over valid cells,
+            summed over cameras (SPEC section 5). ``bce``: the released code's form, the BEV loss
+            applied to the camera planes: BCE-with-logits with ``pos_weight`` on every channel, one
+            mean over every valid cell, channel and camera.
     """
     gt = gt.to(logits.dtype)
-    if kind == "ce":
-        per = -(gt * F.log_softmax(logits, dim=2)).sum(dim=2)  # (B, N, Xc, Zc)
-    elif kind == "bce":
-        per = F.binary_cross_entropy_with_logits(logits, gt, reduction="none").mean(dim=2)
-    else:
+    if kind == "bce":
+        weight = logits.new_full((logits.shape[2], 1, 1), float(pos_weight))
+        per = F.binary_cross_entropy_with_logits(logits, gt, pos_weight=weight, reduction="none")
+        if valid is None:
+            return per.mean()
+        mask = valid.unsqueeze(2).to(per.dtype)
+        return (per * mask).sum() / (mask.sum() * per.shape[2]).clamp_min(1)
+    if kind != "ce":
         raise ValueError(f"loss.asl_type: unknown kind '{kind}'")
+    per = -(gt * F.log_softmax(logits, dim=2)).sum(dim=2)  # (B, N, Xc, Zc)
     mask = torch.ones_like(per) if valid is None else valid.to(per.dtype)
     per_camera = (per * mask).sum(dim=(0, 2, 3)) / mask.sum(dim=(0, 2, 3)).clamp_min(1)  # (N,)
     return per_camera.sum()

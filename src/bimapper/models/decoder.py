@@ -1,8 +1,11 @@
 """BEV decoder: a ResNet-18-style trunk (stem without max-pool + layers 1-3) and a skip-up path.
 
 Built from torchvision's ``BasicBlock`` with configurable widths (the paper uses 64 / 128 / 256
-and a 256 / 128 up path; CPU presets scale them down). Random init, zero-initialised last BN of
-every residual block. Output: logits at the full BEV grid.
+and a 256 / 128 up path; CPU presets scale them down). The ResNet part (stem, layers 1-3) is
+initialised as torchvision initialises ResNet-18 with ``zero_init_residual`` (Kaiming fan-out
+convs, zero last BN of every residual block); the up path and the head keep PyTorch's default
+init, as the released code does (Kaiming fan-out there made the initial logits' std about 5).
+Output: logits at the full BEV grid.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ class BEVDecoder(nn.Module):
         self.up1 = nn.Sequential(ConvBNReLU(w3 + w1, u1), ConvBNReLU(u1, u1))
         self.up2 = ConvBNReLU(u1, u2)
         self.head = nn.Conv2d(u2, num_classes, 1)
-        for m in self.modules():
+        for m in [*self.stem.modules(), *self.layer1.modules(), *self.layer2.modules(), *self.layer3.modules()]:
             if isinstance(m, nn.Conv2d):
                 nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
             elif isinstance(m, BasicBlock):

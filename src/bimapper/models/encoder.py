@@ -63,8 +63,9 @@ class _TopDown(nn.Module):
 def create_trunk(cfg: EncoderConfig) -> nn.Module:
     """The timm trunk of ``cfg`` (``features_only``, strides 4, 8, 16, 32), with its weights when ``pretrained``."""
     indices = (1, 2, 3, 4)  # strides 4, 8, 16, 32
+    extra = {"drop_path_rate": cfg.drop_path_rate} if cfg.drop_path_rate else {}
     if not cfg.pretrained:
-        return timm.create_model(cfg.name, pretrained=False, features_only=True, out_indices=indices)
+        return timm.create_model(cfg.name, pretrained=False, features_only=True, out_indices=indices, **extra)
     how = (
         f"Supply them with model.encoder.weights_path=/path/to/{cfg.name}.pth (a timm state dict or .safetensors "
         f"file, e.g. saved from timm.create_model('{cfg.name}', pretrained=True) on a machine with internet), "
@@ -79,7 +80,12 @@ def create_trunk(cfg: EncoderConfig) -> nn.Module:
         overlay = None
     try:
         return timm.create_model(
-            cfg.name, pretrained=True, features_only=True, out_indices=indices, pretrained_cfg_overlay=overlay
+            cfg.name,
+            pretrained=True,
+            features_only=True,
+            out_indices=indices,
+            pretrained_cfg_overlay=overlay,
+            **extra,
         )
     except Exception as exc:  # network, cache or format errors all mean the same to a user
         offline = " (HF_HUB_OFFLINE is set)" if os.environ.get("HF_HUB_OFFLINE") else ""

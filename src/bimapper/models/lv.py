@@ -77,17 +77,24 @@ def _per_camera_cat(x: torch.Tensor, skip: torch.Tensor, cameras: int) -> torch.
 
 
 class _PerCameraUNet(nn.Module):
-    """U-Net decoder with separate weights per camera: 1/16, 1/8, 1/4 maps -> 1/4 features."""
+    """U-Net decoder with separate weights per camera: C-channel 1/16, 1/8, 1/4 maps -> C at 1/4.
 
-    def __init__(self, cameras: int, channels: int, dropout: float) -> None:
+    The 1/16 and 1/8 levels are ``width`` channels wide (the released code: 128 for C = 64), with
+    two 1x1 conv-BN-ReLU + dropout at 1/16; each up step concatenates the encoder's skip.
+    """
+
+    def __init__(self, cameras: int, channels: int, width: int, dropout: float) -> None:
         super().__init__()
-        nc = cameras * channels
+        n, c, m = cameras, channels, width
         self.cameras = cameras
         self.bottom = nn.Sequential(
-            ConvBNReLU(nc, nc, 1, groups=cameras), nn.Dropout2d(dropout), ConvBNReLU(nc, nc, 1, groups=cameras)
+            ConvBNReLU(n * c, n * m, 1, groups=n),
+            nn.Dropout(dropout),
+            ConvBNReLU(n * m, n * m, 1, groups=n),
+            nn.Dropout(dropout),
         )
-        self.up8 = nn.Sequential(ConvBNReLU(2 * nc, nc, 3, groups=cameras), ConvBNReLU(nc, nc, 3, groups=cameras))
-        self.up4 = nn.Sequential(ConvBNReLU(2 * nc, nc, 3, groups=cameras), ConvBNReLU(nc, nc, 3, groups=cameras))
+        self.up8 = nn.Sequential(ConvBNReLU(n * (m + c), n * m, 3, groups=n), ConvBNReLU(n * m, n * m, 3, groups=n))
+        self.up4 = nn.Sequential(ConvBNReLU(n * (m + c), n * c, 3, groups=n), ConvBNReLU(n * c, n * c, 3, groups=n))
 
     def forward(self, f16: torch.Tensor, f8: torch.Tensor, f4: torch.Tensor) -> torch.Tensor:
         x = self.bottom(f16)
@@ -129,7 +136,7 @@ class LVStream(nn.Module):
         self.cameras = cameras
         self.ipm_plane, self.feat_plane, self.mid_grid = ipm_plane, feat_plane, grid.scaled(2)
         self.cfg = cfg
-        self.unet = _PerCameraUNet(cameras, channels, cfg.dropout)
+        self.unet = _PerCameraUNet(cameras, channels, cfg.unet_channels or channels, cfg.dropout)
         self.asl_head = nn.Conv2d(channels, num_classes, 1) if num_classes else None
         self.reinject = nn.Conv2d(num_classes, channels, 1) if num_classes else None
 

@@ -37,19 +37,23 @@ def pose_matrix(rotation_wxyz: list[float], translation: list[float]) -> np.ndar
     return make_transform(quaternion_to_rotation(q / q.norm()), torch.tensor(translation, dtype=torch.float64)).numpy()
 
 
-def read_image(path: Path, size_hw: tuple[int, int], expected_hw: tuple[int, int]) -> np.ndarray:
-    """``(3, H, W)`` uint8 RGB of ``path`` resized to ``size_hw``; errors name the file."""
+def read_image(path: Path, sizes_hw: list[tuple[int, int]], expected_hw: tuple[int, int]) -> list[np.ndarray]:
+    """``(3, H, W)`` uint8 RGB of ``path`` at each of ``sizes_hw`` (decoded once; the native size is
+    not resampled); errors name the file."""
     rgb = read_rgb(path, "nuScenes image")
     if rgb.shape[:2] != tuple(expected_hw):
         raise DatasetError(
             f"nuScenes image {path} is {rgb.shape[1]} x {rgb.shape[0]}, its sample_data says "
             f"{expected_hw[1]} x {expected_hw[0]}"
         )
-    h, w = size_hw
-    if (h, w) != rgb.shape[:2]:
-        shrink = h < rgb.shape[0] and w < rgb.shape[1]
-        rgb = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
-    return np.ascontiguousarray(rgb.transpose(2, 0, 1))
+    out = []
+    for h, w in sizes_hw:
+        img = rgb
+        if (h, w) != rgb.shape[:2]:
+            shrink = h < rgb.shape[0] and w < rgb.shape[1]
+            img = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+        out.append(np.ascontiguousarray(img.transpose(2, 0, 1)))
+    return out
 
 
 class NuScenesDataset(Dataset):
@@ -150,14 +154,11 @@ class NuScenesDataset(Dataset):
         sample = self.sample_geometry(i)
         paths = [self.root / f for f in rec["files"]]
 
-        def load(size_hw: tuple[int, int]) -> torch.Tensor:
-            return torch.from_numpy(
-                np.stack([read_image(p, size_hw, s) for p, s in zip(paths, rec["sizes"], strict=True)])
-            )
-
-        sample["images"] = load(self.cfg.data.image_size_hw)
         ipm = self.cfg.data.nuscenes.ipm_size_hw
+        sizes = [self.cfg.data.image_size_hw] + ([ipm] if ipm is not None else [])
+        per_camera = [read_image(p, sizes, s) for p, s in zip(paths, rec["sizes"], strict=True)]
+        sample["images"] = torch.from_numpy(np.stack([imgs[0] for imgs in per_camera]))
         if ipm is not None:
-            sample["images_ipm"] = load(ipm)
+            sample["images_ipm"] = torch.from_numpy(np.stack([imgs[1] for imgs in per_camera]))
             sample["intrinsics_ipm"] = torch.from_numpy(self._intrinsics(rec, ipm))
         return sample

@@ -34,6 +34,13 @@ def _eval_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="folder for metrics.json and metrics.md")
     parser.add_argument("--limit", type=int, help="evaluate the first N samples only")
     parser.add_argument("--gt-as-pred", action="store_true", help="protocol self-check: IoU 1, CD 0")
+    parser.add_argument("--device", default="cpu", help="torch device for the model, e.g. cuda or cuda:1 (default cpu)")
+    parser.add_argument(
+        "--precision",
+        default="auto",
+        choices=["auto", "bf16", "fp32"],
+        help="auto: bf16 autocast on a GPU, as training; fp32 elsewhere",
+    )
 
 
 @command("eval", "Evaluate a checkpoint with the paper's protocol (IoU, Chamfer)", _eval_arguments)
@@ -41,7 +48,16 @@ def run_eval(args: argparse.Namespace) -> int:
     from bimapper.engine.evaluate import evaluate, evaluate_checkpoint
 
     if args.checkpoint:
-        m = evaluate_checkpoint(args.checkpoint, args.overrides, args.split, args.out, args.limit, args.gt_as_pred)
+        m = evaluate_checkpoint(
+            args.checkpoint,
+            args.overrides,
+            args.split,
+            args.out,
+            args.limit,
+            args.gt_as_pred,
+            args.device,
+            args.precision,
+        )
     else:  # the protocol self-check on the ground truth needs no model (any other use is refused)
         m = evaluate(None, config_from_args(args), args.split, args.out, args.gt_as_pred, args.limit)
     print(Path(args.out, "metrics.md").read_text())

@@ -1,0 +1,76 @@
+"""Samplers whose order is a pure function of (seed, epoch, rank), so a resumed or distributed run
+sees exactly what an uninterrupted single run would.
+
+Lightning's own distributed-sampler replacement is switched off (``use_distributed_sampler=False``):
+it would swap the training sampler for a ``DistributedSampler`` over the whole split, dropping
+``train.samples_per_epoch``, and pad the validation split with repeated samples.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import torch
+from torch.utils.data import Sampler
+
+__all__ = ["EpochSampler", "ShardSampler", "mix_seed"]
+
+
+def mix_seed(seed: int, epoch: int) -> int:
+    """A 63-bit seed for the pair ``(seed, epoch)`` (a splitmix64 finaliser: distinct pairs give
+    unrelated streams, no state)."""
+    z = (seed * 0x9E3779B97F4A7C15 + epoch * 0xBF58476D1CE4E5B9 + 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
+    return (z ^ (z >> 31)) & 0x7FFFFFFFFFFFFFFF
+
+
+class EpochSampler(Sampler[int]):
+    """Training order: epoch ``e`` draws ``num_samples`` of ``size`` indices without replacement from a
+    permutation seeded by ``(seed, e)``; rank ``r`` of ``world`` takes every ``world``-th of them
+    (the list is padded by wrapping around so every rank gets the same count, as DDP needs).
+
+    ``generator`` is re-seeded in :meth:`set_epoch` too; give it to the DataLoader so the worker
+    base seeds it draws are a function of the epoch and the global torch RNG is never touched.
+    """
+
+    def __init__(self, size: int, num_samples: int | None, seed: int, rank: int = 0, world: int = 1) -> None:
+        if size < 1:
+            raise ValueError("EpochSampler: the split is empty")
+        self.size, self.seed, self.rank, self.world = size, seed, rank, world
+        self.num_samples = min(num_samples, size) if num_samples else size
+        self.per_rank = -(-self.num_samples // world)
+        self.epoch = 0
+        self.generator = torch.Generator()
+        self.set_epoch(0)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+        self.generator.manual_seed(mix_seed(self.seed, 2 * epoch + 1))
+
+    def epoch_indices(self, epoch: int) -> list[int]:
+        """Every rank's indices of ``epoch`` together, in draw order (before sharding)."""
+        g = torch.Generator().manual_seed(mix_seed(self.seed, 2 * epoch))
+        order = torch.randperm(self.size, generator=g)[: self.num_samples].tolist()
+        total = self.per_rank * self.world
+        return (order * (total // len(order) + 1))[:total]
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(self.epoch_indices(self.epoch)[self.rank :: self.world])
+
+    def __len__(self) -> int:
+        return self.per_rank
+
+
+class ShardSampler(Sampler[int]):
+    """Evaluation order: indices ``rank, rank + world, ...`` of ``size``: every sample exactly once over
+    all ranks (no padding, so ranks may differ by one sample)."""
+
+    def __init__(self, size: int, rank: int = 0, world: int = 1) -> None:
+        self.size, self.rank, self.world = size, rank, world
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(range(self.rank, self.size, self.world))
+
+    def __len__(self) -> int:
+        return len(range(self.rank, self.size, self.world))
