@@ -8,6 +8,7 @@ from bimapper.config import (
     parse_override,
     resolve_config_path,
     save_config,
+    shipped_config_names,
 )
 from bimapper.errors import ConfigError
 
@@ -128,3 +129,27 @@ def test_every_shipped_config_validates():
         load_config(name).grid.build().check_divisible(8)
     assert load_config("preset:tiny-cpu") == load_config("tiny-cpu")
     assert load_config("cam2bev-paper").grid.build().shape == (256, 512)
+
+
+def _documented_train_commands():
+    """Every `bimapper train --config ...` command in README.md and docs/*.md, continuation lines joined."""
+    import pathlib
+    import re
+    import shlex
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    for path in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+        text = path.read_text().replace("\\\n", " ")
+        for line in re.findall(r"^bimapper train --config .*$", text, flags=re.M):
+            argv = shlex.split(line)
+            if argv[3] in shipped_config_names():  # not the usage lines (`--config C`)
+                yield path.name, argv
+
+
+@pytest.mark.parametrize(("doc", "argv"), list(_documented_train_commands()), ids=lambda v: str(v)[:60])
+def test_documented_train_commands_give_valid_configs(doc, argv):
+    # the commands in the docs must pass the config checks as written (e.g. the global batch must
+    # divide over train.devices: `--set train.devices=8` with the paper's batch 4 did not)
+    config = argv[argv.index("--config") + 1]
+    sets = [argv[i + 1] for i, a in enumerate(argv) if a == "--set"]
+    load_config(config, [s for s in sets if "=" in s and "DATAROOT" not in s and "..." not in s])

@@ -7,6 +7,7 @@ from torch.utils.data import DataLoader
 from bimapper.cli import main
 from bimapper.config import load_config
 from bimapper.data import collate, validate
+from bimapper.errors import ConfigError
 from bimapper.synthetic.dataset import SyntheticDataset, read_sample, render_sample, synthetic_map
 
 SMALL = [
@@ -80,13 +81,34 @@ def test_synth_command_writes_a_resumable_lossless_cache(cfg, tmp_path, capsys):
     )
     for key in ("images", "intrinsics", "ego_T_cam", "ego_pose"):
         assert np.array_equal(cached[key], fresh[key]), key
-    from_cache = SyntheticDataset(
-        load_config(
-            None, ["data.image_size_hw=[64, 176]", "data.synthetic.frames=2", f"data.synthetic.cache={tmp_path}"]
-        ),
-        "val",
-    )[1]
+    same = ["data.image_size_hw=[64, 176]", "data.synthetic.frames=2", "data.synthetic.towns={val: 1}"]
+    from_cache = SyntheticDataset(load_config(None, same + [f"data.synthetic.cache={tmp_path}"]), "val")[1]
     assert torch.equal(from_cache["images"], torch.from_numpy(fresh["images"]))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ("data.rig=cam2bev-1_FRLR", r"rig: cache rig 'nuscenes-n015' \(6 cameras\), config rig 'cam2bev-1_FRLR'"),
+        ("seed=1", r"seed: cache 0, config 1"),
+        ("data.image_size_hw=[64, 192]", r"image_size_hw: cache \[64, 176\], config \[64, 192\]"),
+        ("data.synthetic.calibration_jitter=false", r"calibration_jitter: cache true, config false"),
+        ("data.synthetic.frames=3", r"frames: cache 2, config 3"),
+    ],
+)
+def test_a_cache_of_other_render_settings_is_refused(tmp_path, capsys, change, message):
+    same = ["data.image_size_hw=[64, 176]", "data.synthetic.frames=2", "data.synthetic.towns={val: 1}"]
+    args = ["synth", "--split", "val", "--scenes", "1", "--frames", "2", "--size", "64x176", "--out", str(tmp_path)]
+    assert main(args + ["--set", "data.synthetic.towns={val: 1}"]) == 0
+    with pytest.raises(ConfigError, match=r"holds 'val' samples rendered with other settings \(.*" + message):
+        SyntheticDataset(load_config(None, same + [change, f"data.synthetic.cache={tmp_path}"]), "val")
+    if not change.startswith(("data.synthetic.frames", "data.image_size_hw")):  # (synth's --frames / --size win)
+        capsys.readouterr()
+        assert main(args + ["--set", "data.synthetic.towns={val: 1}", "--set", change]) == 2  # synth refuses too
+        assert "rendered with other settings" in capsys.readouterr().err
+    SyntheticDataset(
+        load_config(None, same + ["data.synthetic.scenes={val: 3}", f"data.synthetic.cache={tmp_path}"]), "val"
+    )
 
 
 def test_ipm_source_images(cfg):

@@ -9,34 +9,23 @@ from pathlib import Path
 from tqdm import tqdm
 
 from bimapper import __version__
-from bimapper.config import Config, save_config, to_data
-from bimapper.errors import ConfigError
-from bimapper.rigs import load_rig
+from bimapper.config import Config, save_config
+from bimapper.synthetic.cache_info import INFO_NAME, check_cache, render_settings
 from bimapper.synthetic.dataset import render_sample, sample_dir, synthetic_map, write_sample
 from bimapper.synthetic.town import town_map_id
 
 __all__ = ["render_split", "write_dataset_info"]
 
-INFO_NAME = "dataset.json"
 
-
-def write_dataset_info(cfg: Config, out: Path) -> None:
-    """Record what ``out`` holds (``dataset.json``: seed, rig, image size, world settings) and the config;
-    a folder that already holds another seed, rig or image size is refused."""
+def write_dataset_info(cfg: Config, out: Path, split: str) -> None:
+    """Record what ``out`` holds (``dataset.json``: per split the settings that change a sample) and the
+    config; a folder whose ``split`` holds samples of other settings is refused (see :func:`check_cache`)."""
     out.mkdir(parents=True, exist_ok=True)
+    check_cache(cfg, split, out)
     info_path = out / INFO_NAME
-    info = {
-        "bimapper": __version__,
-        "seed": cfg.seed,
-        "rig": load_rig(cfg.data.rig).to_dict(),
-        "image_size_hw": list(cfg.data.image_size_hw),
-        "synthetic": to_data(cfg.data.synthetic),
-    }
-    if info_path.is_file():
-        old = json.loads(info_path.read_text())
-        for key in ("seed", "rig", "image_size_hw"):
-            if old.get(key) != info[key]:
-                raise ConfigError(f"{out}: already holds a dataset with another {key}; use a new --out folder")
+    info = json.loads(info_path.read_text()) if info_path.is_file() else {}
+    info["bimapper"] = __version__
+    info.setdefault("splits", {})[split] = render_settings(cfg, split)
     info_path.write_text(json.dumps(info, indent=1))
     save_config(cfg, out)
 
@@ -50,7 +39,7 @@ def render_split(cfg: Config, split: str, out: str | Path, workers: int = 1) -> 
     """Render ``split`` of ``cfg``'s synthetic world into ``out`` (``dataset.json``, maps, samples);
     finished samples are skipped. Returns (rendered, skipped)."""
     out = Path(out)
-    write_dataset_info(cfg, out)
+    write_dataset_info(cfg, out, split)
     scenes, frames = cfg.data.synthetic.scenes[split], cfg.data.synthetic.frames
     (out / "maps").mkdir(parents=True, exist_ok=True)
     for t in range(min(cfg.data.synthetic.towns[split], scenes)):

@@ -34,6 +34,7 @@ from bimapper.config import Config
 from bimapper.errors import BimapperError, ConfigError
 from bimapper.maps import MapSource
 from bimapper.rigs import Rig, load_rig
+from bimapper.synthetic.cache_info import check_cache
 from bimapper.synthetic.render import Lighting, RenderConfig, Renderer
 from bimapper.synthetic.scene import Scene, SceneConfig, make_scene
 from bimapper.synthetic.town import Town, generate_town, seed_for, town_map_id
@@ -227,6 +228,8 @@ class SyntheticDataset(Dataset):
         self.scenes = cfg.data.synthetic.scenes[split]
         self.frames = cfg.data.synthetic.frames
         self.cache = Path(cfg.data.synthetic.cache) if cfg.data.synthetic.cache else None
+        if self.cache is not None:
+            check_cache(cfg, split, self.cache)
 
     def __len__(self) -> int:
         return self.scenes * self.frames
