@@ -16,6 +16,7 @@ from bimapper.config.io import (
 from bimapper.config.schema import (
     AMLConfig,
     ASLConfig,
+    BEVFormerConfig,
     CamPlaneConfig,
     Config,
     DataConfig,
@@ -25,7 +26,9 @@ from bimapper.config.schema import (
     GridConfig,
     GTConfig,
     GVConfig,
+    HDMapNetConfig,
     LossConfig,
+    LSSConfig,
     LVConfig,
     ModelConfig,
     SyntheticConfig,
@@ -36,6 +39,9 @@ from bimapper.config.typed import from_data, to_data
 __all__ = [
     "AMLConfig",
     "ASLConfig",
+    "BEVFormerConfig",
+    "HDMapNetConfig",
+    "LSSConfig",
     "DecoderConfig",
     "EncoderConfig",
     "FusionConfig",

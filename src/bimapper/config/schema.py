@@ -162,12 +162,56 @@ class EncoderConfig:
 
 
 @dataclass
+class LSSConfig:
+    """Lift-Splat-Shoot view transform (Philion & Fidler 2020)."""
+
+    dbound: tuple[float, float, float] = (4.0, 45.0, 1.0)  # depth bins: arange(start, stop, step) metres
+    zbound: tuple[float, float] = (-10.0, 10.0)  # ego z kept in the one height bin (LSS: [-10, 10])
+
+    def validate(self, key: str) -> None:
+        lo, hi, step = self.dbound
+        if not (0 < lo < hi and step > 0) or self.zbound[0] >= self.zbound[1]:
+            raise ConfigError(f"{key}: dbound needs 0 < start < stop and step > 0, zbound lo < hi")
+
+
+@dataclass
+class HDMapNetConfig:
+    """HDMapNet's neural view transformer: per-camera MLP to a top-down map in the camera's frame."""
+
+    x_bound: tuple[float, float] = (-15.0, 15.0)  # camera-frame lateral extent x_c of the top-down map, metres
+    z_bound: tuple[float, float] = (0.0, 30.0)  # camera-frame forward extent z_c, metres
+
+    def validate(self, key: str) -> None:
+        if self.x_bound[0] >= self.x_bound[1] or self.z_bound[0] >= self.z_bound[1]:
+            raise ConfigError(f"{key}: x_bound and z_bound must be increasing (lo, hi)")
+
+
+@dataclass
+class BEVFormerConfig:
+    """Single-frame BEVFormer encoder (spatial cross-attention, no temporal self-attention)."""
+
+    layers: int = 3
+    heights: tuple[float, ...] = (-1.0, 0.0, 1.0, 2.0)  # ego z of each query's pillar of reference points
+    points: int = 4  # sampling offsets per reference point and camera
+    queries_stride: int = 4  # BEV queries on the grid coarsened by this (4: the GV grid)
+    ffn_ratio: int = 2
+
+    def validate(self, key: str) -> None:
+        if self.layers < 1 or not self.heights or self.points < 1 or self.queries_stride < 2:
+            raise ConfigError(f"{key}: layers, heights and points must be >= 1, queries_stride >= 2")
+
+
+@dataclass
 class GVConfig:
-    """Global-view stream: one MLP per camera, flattened 1/16 feature map -> GV grid (grid / 4)."""
+    """Global-view stream (the GV slot): Bi-Mapper's per-camera MLP (flattened 1/16 feature map -> GV
+    grid = grid / 4) or a baseline view transform (``kind``; docs/MODEL.md)."""
 
     kind: str = "mlp"  # a registered GV stream (bimapper.models.streams.GV_STREAMS)
     hidden: int | None = None  # hidden width; None = the GV grid's cell count (paper: 5000)
     second_relu: bool = False  # the released code's ReLU after the second layer (paper Eq. 2 has none)
+    lss: LSSConfig = field(default_factory=LSSConfig)
+    hdmapnet: HDMapNetConfig = field(default_factory=HDMapNetConfig)
+    bevformer: BEVFormerConfig = field(default_factory=BEVFormerConfig)
 
 
 @dataclass

@@ -38,15 +38,36 @@ __all__ = ["BiMapper", "MODELS", "ModelSpec", "build_model", "check_model_config
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """A registered ``model.name``: which streams it is composed of."""
+    """A registered ``model.name``: which streams it is composed of, and for a baseline the GV stream
+    kind it is (``model.gv.kind`` may then be left at its default or name the same kind)."""
 
     streams: tuple[str, ...]
+    gv_kind: str | None = None
 
 
 MODELS: Registry[ModelSpec] = Registry("model")
 MODELS.register("bimapper", ModelSpec(("gv", "lv")))
 MODELS.register("gv_only", ModelSpec(("gv",)))
 MODELS.register("lv_only", ModelSpec(("lv",)))
+# the paper's Table 1 baselines: a baseline view transform in the GV slot, alone (no AML)
+MODELS.register("ipm_cb", ModelSpec(("gv",), "ipm"))
+MODELS.register("vpn", ModelSpec(("gv",), "vpn"))
+MODELS.register("hdmapnet", ModelSpec(("gv",), "hdmapnet"))
+MODELS.register("lss", ModelSpec(("gv",), "lss"))
+MODELS.register("bevformer", ModelSpec(("gv",), "bevformer"))
+
+
+def gv_kind(cfg: Config, spec: ModelSpec) -> str:
+    """The GV stream kind of ``cfg``'s model: the baseline's own, or ``model.gv.kind``."""
+    kind = cfg.model.gv.kind
+    if spec.gv_kind is None:
+        return kind
+    if kind not in ("mlp", spec.gv_kind):
+        raise ConfigError(
+            f"model.gv.kind: model '{cfg.model.name}' is the '{spec.gv_kind}' view transform, got '{kind}' "
+            f"(for another GV stream use model.name=gv_only or bimapper with model.gv.kind={kind})"
+        )
+    return spec.gv_kind
 
 
 def check_model_config(cfg: Config, streams: tuple[str, ...]) -> None:
@@ -149,7 +170,11 @@ def build_model(cfg: Config, rig: Rig | None = None) -> BiMapper:
     cameras = len(rig if rig is not None else load_rig(cfg.data.rig))
     classes = get_class_set(cfg.data.classes)
     # built in this order (GV, LV, merge, decoder, AML heads): it fixes the random initialisation
-    gv = build_stream(GV_STREAMS, m.gv.kind, "model.gv.kind", cfg, cameras, classes) if "gv" in spec.streams else None
+    gv = (
+        build_stream(GV_STREAMS, gv_kind(cfg, spec), "model.gv.kind", cfg, cameras, classes)
+        if "gv" in spec.streams
+        else None
+    )
     lv = build_stream(LV_STREAMS, m.lv.kind, "model.lv.kind", cfg, cameras, classes) if "lv" in spec.streams else None
     c = m.channels
     concat = m.fusion.mode == "concat" and len(spec.streams) == 2
