@@ -61,6 +61,7 @@ def evaluate(
         {
             "dataset": cfg.data.dataset,
             "model": cfg.model.name,
+            "gv_kind": cfg.model.gv.kind,
             "class_set": classes.name,
             "protocol": classes.protocol,
             "split": split,
@@ -96,14 +97,29 @@ def evaluate_checkpoint(
     return evaluate(predictor, cfg, split, out_dir, gt_as_pred, limit, str(checkpoint))
 
 
-MODEL_LABELS = {"bimapper": "Bi-Mapper", "gv_only": "GV-only", "lv_only": "LV-only"}
+MODEL_LABELS = {
+    "bimapper": "Bi-Mapper",
+    "gv_only": "GV-only",
+    "lv_only": "LV-only",
+    "ipm_cb": "IPM(CB)",
+    "vpn": "VPN",
+    "hdmapnet": "HDMapNet",
+    "lss": "LSS",
+    "bevformer": "BEVFormer (single frame)",
+}
 """How a ``model.name`` is labelled in the tables."""
+
+GV_LABELS = {"lss": "LSS", "hdmapnet": "HDMapNet", "ipm": "IPM(CB)", "vpn": "VPN", "bevformer": "BEVFormer"}
+"""Bi-Mapper with a baseline in its GV slot (paper Table 9) is labelled by that baseline."""
 
 
 def _row_label(m: dict[str, Any]) -> str:
     if m.get("gt_as_pred"):
         return "ground truth (self-check)"
-    return f"{MODEL_LABELS.get(m.get('model', ''), m.get('model', 'model'))} (this run)"
+    name = m.get("model", "")
+    if name == "bimapper" and m.get("gv_kind", "mlp") in GV_LABELS:
+        return f"{GV_LABELS[m['gv_kind']]} + LV stream (Bi-Mapper's, ASL + AML) (this run)"
+    return f"{MODEL_LABELS.get(name, name or 'model')} (this run)"
 
 
 def metrics_markdown(m: dict[str, Any], classes: ClassSet) -> str:

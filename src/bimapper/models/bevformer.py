@@ -69,7 +69,7 @@ class SpatialCrossAttention(nn.Module):
         attn = self.weights(query).view(b, q, heads, z * p).softmax(-1).view(b, q, heads, z, p)
         loc = ref.view(b, n, q, 1, z, 1, 2) + off.view(b, 1, q, heads, z, p, 2)  # (B, N, Q, H, Z, P, 2)
         loc = loc.permute(0, 1, 3, 2, 4, 5, 6).reshape(b * n * heads, q, z * p, 2)
-        value = self.value(feat.flatten(0, 1)).view(b * n * heads, c // heads, h, w)
+        value = self.value(feat.flatten(0, 1)).reshape(b * n * heads, c // heads, h, w)
         sampled = F.grid_sample(value, loc.to(value.dtype), align_corners=False, padding_mode="zeros")
         sampled = sampled.view(b, n, heads, c // heads, q, z, p)
         weight = attn.permute(0, 2, 1, 3, 4).unsqueeze(1).unsqueeze(3)  # (B, 1, H, 1, Q, Z, P)
