@@ -1,5 +1,5 @@
 """Every baseline (and Table 9's compositions) through the engine: train, checkpoint round trip, eval,
-predict, viz; and each overfits one batch."""
+predict, viz; and every model, Bi-Mapper included, overfits one batch."""
 
 import json
 
@@ -52,9 +52,12 @@ def test_baseline_trains_evaluates_predicts_and_round_trips(name, sets, tiny_ove
     assert panel.read_bytes()[:4] == b"\x89PNG"
 
 
+OVERFIT = [("bimapper", []), *RUNS[:5]]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize(("name", "sets"), RUNS[:5], ids=[n for n, _ in RUNS[:5]])
-def test_baseline_overfits_one_batch(name, sets, tiny_overrides):
+@pytest.mark.parametrize(("name", "sets"), OVERFIT, ids=[n for n, _ in OVERFIT])
+def test_model_overfits_one_batch(name, sets, tiny_overrides):
     torch.manual_seed(0)
     cfg = load_config("tiny-cpu", tiny_overrides + [f"model.name={name}", *sets])
     batch = collate([make_dataset(cfg, "train")[0]])
@@ -65,7 +68,7 @@ def test_baseline_overfits_one_batch(name, sets, tiny_overrides):
     for step in range(1, 401):
         model.train()
         opt.zero_grad()
-        loss_fn(model(batch), batch, 0)["loss"].backward()
+        loss_fn(model(batch), batch, 5)["loss"].backward()  # epoch 5: both AML directions on (Bi-Mapper)
         opt.step()
         if step % 50 == 0:
             model.eval()

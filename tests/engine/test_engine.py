@@ -18,9 +18,6 @@ from bimapper.data.batch import collate
 from bimapper.engine import make_dataset, train
 from bimapper.engine.module import CHECKPOINT_KEY
 from bimapper.errors import ConfigError
-from bimapper.losses import BiMapperLoss
-from bimapper.metrics import IoUAccumulator
-from bimapper.models import build_model
 
 
 def _csv(run):
@@ -344,32 +341,6 @@ def test_ddp_two_cpu_processes(tiny_overrides, tmp_path):
     evaluated = evaluate_checkpoint(last, limit=3)
     assert evaluated["samples"] == 3
     assert abs(logged[-1] - evaluated["miou"]) < 1e-6, (logged, evaluated["miou"])
-
-
-@pytest.mark.slow
-def test_overfit_one_batch(tiny_overrides):
-    torch.manual_seed(0)
-    cfg = load_config("tiny-cpu", tiny_overrides)
-    batch = collate([make_dataset(cfg, "train")[0]])
-    model = build_model(cfg)
-    opt, loss_fn = torch.optim.Adam(model.parameters(), lr=2e-3), BiMapperLoss(cfg)
-    best = 0.0
-    for step in range(1, 401):
-        model.train()
-        opt.zero_grad()
-        loss_fn(model(batch), batch, 5)["loss"].backward()
-        opt.step()
-        if step % 50 == 0:
-            model.eval()
-            with torch.no_grad():
-                acc = IoUAccumulator(4, [1, 2, 3])
-                acc.update(model(batch)["bev_logits"], batch["bev_gt"])
-                classes_present = [c for c in (1, 2, 3) if batch["bev_gt"][:, c].any()]
-                iou = acc.compute()["iou"]
-                best = max(best, float(np.mean([iou[c] for c in classes_present])))
-            if best >= 0.9:
-                break
-    assert best >= 0.9, f"IoU {best:.3f} after {step} steps"
 
 
 def test_export_weights_is_smaller_and_predicts_the_same(trained_run, tmp_path, capsys):
