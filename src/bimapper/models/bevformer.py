@@ -123,9 +123,9 @@ class BEVFormerStream(nn.Module):
         b, _, c, h, w = feat.shape
         k = feature_intrinsics(batch["intrinsics"], batch["images"].shape[-2:], (h, w))
         ref, valid = self.project(k, batch["ego_T_cam"].float(), (h, w))
-        query = self.queries.unsqueeze(0).expand(b, -1, -1).to(feat.dtype)
-        pos = self.pos.unsqueeze(0).to(feat.dtype)
+        # a copy, not a view: views of parameters made under no_grad break torch's module tracker
+        query = self.queries.unsqueeze(0).repeat(b, 1, 1)
         for layer in self.layers:
-            query = layer(query, pos, feat, ref, valid)
+            query = layer(query, self.pos, feat, ref, valid)
         x = query.transpose(1, 2).reshape(b, c, *self.query_grid.shape)
         return F.interpolate(x, size=self.mid_grid.shape, mode="bilinear", align_corners=False)
