@@ -141,3 +141,32 @@ def test_baseline_names_fix_their_view_transform():
     assert set(BASELINES) <= set(MODELS.names())
     with pytest.raises(Exception, match=r"model.gv.kind: model 'lss' is the 'lss' view transform, got 'ipm'"):
         build_model(_tiny("lss", "model.gv.kind=ipm"))
+
+
+@pytest.mark.parametrize("name", BASELINES)
+@pytest.mark.parametrize("config", ["cam2bev-tiny", "nuscenes-mini"])
+def test_every_baseline_fits_the_other_datasets_configs(name, config):
+    # Cam2BEV: 4 cameras, 3 classes without background, its own grid; nuScenes: the tiny model on v1.0-mini
+    cfg = load_config(config, [f"model.name={name}", "model.aml.mode=off"])
+    model = build_model(cfg)
+    batch = random_batch(cfg, 1)
+    out = model(batch)
+    assert out["bev_logits"].shape == (1, cfg_classes(cfg), *cfg.grid.build().shape)
+    BiMapperLoss(cfg)(out, batch, 0)["loss"].backward()
+
+
+@pytest.mark.parametrize("name", BASELINES)
+def test_every_baseline_runs_under_bf16_autocast(name):
+    # what training and `eval --device cuda` run on a GPU, here with the CPU's bf16 autocast
+    cfg = _tiny(name)
+    model = build_model(cfg).eval()
+    batch = random_batch(cfg, 1)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        logits = model(batch)["bev_logits"]
+    assert torch.isfinite(logits.float()).all()
+
+
+def cfg_classes(cfg) -> int:
+    from bimapper.data.classes import get_class_set
+
+    return get_class_set(cfg.data.classes).num_classes
