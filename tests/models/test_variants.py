@@ -22,7 +22,7 @@ def _run(*overrides):
 
 
 def test_registry_names():
-    assert MODELS.names() == ["bimapper", "gv_only", "lv_only"]
+    assert MODELS.names() == ["bevformer", "bimapper", "gv_only", "hdmapnet", "ipm_cb", "lss", "lv_only", "vpn"]
 
 
 def test_gv_only_and_lv_only_outputs():
@@ -82,7 +82,7 @@ def test_reference_switches_build():
         (["camplane.asl_shape=[32, 88]"], r"camplane\.asl_shape: must be camplane\.ipm_shape / 4 = \[16, 48\]"),
         (["model.name=gv_only"], r"model\.aml\.mode: 'asynchronous' needs both streams"),
         (["model.aml.lv_teacher=asl", "model.asl.enabled=false"], r"model\.aml\.lv_teacher: 'asl' needs"),
-        (["model.name=lss"], r"model\.name: unknown model 'lss'; known: bimapper, gv_only, lv_only"),
+        (["model.name=pointpillars"], r"model\.name: unknown model 'pointpillars'; known: bevformer, bimapper"),
         (["model.aml.foreground=[road]"], r"model\.aml\.foreground: class set 'nuscenes-map' has no class 'road'"),
     ],
 )
