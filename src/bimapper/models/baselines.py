@@ -17,17 +17,10 @@ from torch import nn
 from bimapper.config import HDMapNetConfig, LSSConfig
 from bimapper.geometry import BEVGrid, invert_transform, resize_intrinsics
 from bimapper.geometry.views import ego_ground_to_camera_xz, ego_points_to_image, frustum_points
-from bimapper.models.encoder import ImageEncoder, normalise_images
-from bimapper.models.gv import PerCameraLinear
+from bimapper.models.encoder import ImageEncoder
+from bimapper.models.gv import PerCameraLinear, camera_features, per_camera_mlp
 
-__all__ = ["HDMapNetStream", "IPMStream", "LSSStream", "camera_features", "feature_intrinsics", "splat"]
-
-
-def camera_features(encoder: ImageEncoder, images: torch.Tensor, level: int = 0) -> torch.Tensor:
-    """``images (B, N, 3, H, W)`` -> the encoder's ``level`` map ``(B, N, C, h, w)`` (0: 1/16, 2: 1/4)."""
-    b, n = images.shape[:2]
-    feat = encoder(normalise_images(images).flatten(0, 1))[level]
-    return feat.reshape(b, n, *feat.shape[1:])
+__all__ = ["HDMapNetStream", "IPMStream", "LSSStream", "feature_intrinsics", "splat"]
 
 
 def feature_intrinsics(intrinsics: torch.Tensor, image_hw: tuple[int, int], feat_hw: tuple[int, int]) -> torch.Tensor:
@@ -99,8 +92,7 @@ class HDMapNetStream(nn.Module):
     def top_down(self, feat: torch.Tensor) -> torch.Tensor:
         """``(B, N, C, h, w)`` -> camera-frame maps ``(B, N, C, Xc, Zc)`` (axis 3: x_c, axis 4: z_c)."""
         b, n, c = feat.shape[:3]
-        x = feat.reshape(b, n, c, -1).permute(1, 0, 2, 3).reshape(n, b * c, -1)
-        x = F.relu(self.fc2(F.relu(self.fc1(x))))
+        x = per_camera_mlp(feat, self.fc1, self.fc2, second_relu=True)  # HDMapNet: ReLU after both layers
         return x.reshape(n, b, c, *self.top_hw).transpose(0, 1)
 
     def sampling_grid(self, ego_T_cam: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -22,8 +22,9 @@ from torch import nn
 from bimapper.config import BEVFormerConfig
 from bimapper.geometry import BEVGrid, invert_transform
 from bimapper.geometry.views import ego_points_to_image
-from bimapper.models.baselines import camera_features, feature_intrinsics
+from bimapper.models.baselines import feature_intrinsics
 from bimapper.models.encoder import ImageEncoder
+from bimapper.models.gv import camera_features
 
 __all__ = ["BEVFormerStream", "SpatialCrossAttention"]
 

@@ -18,7 +18,24 @@ from bimapper.config import GVConfig
 from bimapper.geometry import BEVGrid
 from bimapper.models.encoder import ImageEncoder, normalise_images
 
-__all__ = ["PerCameraLinear", "GVStream"]
+__all__ = ["PerCameraLinear", "GVStream", "camera_features", "per_camera_mlp"]
+
+
+def camera_features(encoder: ImageEncoder, images: torch.Tensor, level: int = 0) -> torch.Tensor:
+    """``images (B, N, 3, H, W)`` -> the encoder's ``level`` map ``(B, N, C, h, w)`` (0: 1/16, 2: 1/4)."""
+    b, n = images.shape[:2]
+    feat = encoder(normalise_images(images).flatten(0, 1))[level]
+    return feat.reshape(b, n, *feat.shape[1:])
+
+
+def per_camera_mlp(feat: torch.Tensor, fc1: PerCameraLinear, fc2: PerCameraLinear, second_relu: bool) -> torch.Tensor:
+    """Each camera's two-layer MLP over the flattened positions of its map, weights shared over the
+    channels: ``(B, N, C, h, w)`` -> ``(N, B, C, fout)`` (ReLU between the layers, and after the second
+    with ``second_relu``)."""
+    b, n, c = feat.shape[:3]
+    x = feat.reshape(b, n, c, -1).permute(1, 0, 2, 3).reshape(n, b * c, -1)  # (N, B*C, h*w)
+    x = fc2(F.relu(fc1(x)))
+    return (F.relu(x) if second_relu else x).reshape(n, b, c, -1)
 
 
 class PerCameraLinear(nn.Module):
@@ -61,14 +78,9 @@ class GVStream(nn.Module):
         self.second_relu = cfg.second_relu
 
     def forward(self, batch: dict) -> torch.Tensor:
-        images = normalise_images(batch["images"])
-        b, n = images.shape[:2]
+        feat = camera_features(self.encoder, batch["images"])  # (B, N, C, h, w)
+        b, n, c = feat.shape[:3]
         assert n == self.cameras, f"GV stream built for {self.cameras} cameras, got {n}"
-        feat = self.encoder(images.flatten(0, 1))[0]  # (B*N, C, h, w)
-        c = feat.shape[1]
-        x = feat.reshape(b, n, c, -1).permute(1, 0, 2, 3).reshape(n, b * c, -1)  # (N, B*C, h*w)
-        x = self.fc2(F.relu(self.fc1(x)))
-        if self.second_relu:
-            x = F.relu(x)
+        x = per_camera_mlp(feat, self.fc1, self.fc2, self.second_relu)
         x = x.reshape(n, b, c, *self.mlp_hw).sum(dim=0)  # (B, C, Y/4, X/4)
         return F.interpolate(x, size=self.out_hw, mode="bilinear", align_corners=False)

@@ -50,8 +50,9 @@ def check_cache(cfg: Config, split: str, cache: Path) -> None:
     """Refuse a render cache whose ``split`` was rendered with other settings than ``cfg``'s (the message
     lists what differs), or whose samples carry no record of how they were rendered."""
     info_path = cache / INFO_NAME
+    has_samples = (cache / split).is_dir() and any((cache / split).iterdir())
     if not info_path.is_file():
-        if (cache / split).is_dir() and any((cache / split).iterdir()):
+        if has_samples:
             raise ConfigError(
                 f"data.synthetic.cache: {cache} holds {split} samples but no {INFO_NAME} saying how they were "
                 "rendered; render into a new folder with `bimapper synth`"
@@ -59,7 +60,7 @@ def check_cache(cfg: Config, split: str, cache: Path) -> None:
         return
     recorded = json.loads(info_path.read_text()).get("splits", {}).get(split)
     if recorded is None:
-        if (cache / split).is_dir() and any((cache / split).iterdir()):
+        if has_samples:
             raise ConfigError(
                 f"data.synthetic.cache: {cache}/{INFO_NAME} has no render settings for '{split}' (written by an "
                 "older bimapper); render into a new folder with `bimapper synth`"
