@@ -129,3 +129,15 @@ def test_bad_experiment_files_name_the_key(tmp_path, text, message):
     (tmp_path / "e.yaml").write_text(text)
     with pytest.raises(ConfigError, match=message):
         load_experiment(tmp_path / "e.yaml")
+
+
+def test_config_hash_names_what_differs_from_the_defaults_not_the_schema_size():
+    from bimapper.config import load_config, with_overrides
+    from bimapper.experiments import config_hash
+
+    cfg = load_config("synthetic-demo")
+    # a key set to its default is the same run: so is a config written before that key existed
+    assert config_hash(with_overrides(cfg, ["camplane.surface=camera", "data.augment.enabled=false"])) == config_hash(cfg)
+    assert config_hash(with_overrides(cfg, ["seed=7", "name=other"])) == config_hash(cfg)
+    assert config_hash(with_overrides(cfg, ["camplane.surface=ground"])) != config_hash(cfg)
+    assert config_hash(with_overrides(cfg, ["model.channels=16"])) != config_hash(cfg)

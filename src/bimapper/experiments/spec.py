@@ -75,9 +75,24 @@ class Experiment:
         return str(local) if local.is_file() else name
 
 
+def _changed(data: Any, default: Any) -> Any:
+    """The parts of a nested mapping that differ from ``default`` (``None``: nothing differs)."""
+    if isinstance(data, dict) and isinstance(default, dict):
+        out = {k: d for k, v in data.items() if (d := _changed(v, default.get(k, _MISSING))) is not None}
+        return out or None
+    return None if data == default else data
+
+
+_MISSING = object()
+
+
 def config_hash(cfg: Config) -> str:
-    """A short hash of the resolved config without its seed and name (the run's identity per seed)."""
-    data = yaml.safe_load(config_to_yaml(cfg))
+    """A short hash of the resolved config without its seed and name (the run's identity per seed).
+
+    Only the values that differ from the schema's defaults enter it, so a config key added later with a
+    default that keeps the old behaviour leaves every earlier record valid (docs/experiments.md); the
+    code itself is identified by the record's git commit, not by this hash."""
+    data = _changed(yaml.safe_load(config_to_yaml(cfg)), yaml.safe_load(config_to_yaml(Config()))) or {}
     data.pop("seed", None), data.pop("name", None)
     return hashlib.sha256(yaml.safe_dump(data, sort_keys=True).encode()).hexdigest()[:16]
 
