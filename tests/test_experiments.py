@@ -98,6 +98,38 @@ def test_the_same_configuration_in_another_experiment_is_shared_not_trained_agai
 
 
 @pytest.mark.slow
+def test_a_robustness_plan_scores_the_finished_run_folder_and_reports_each_rigs_drop(ran, monkeypatch):
+    import bimapper.experiments.runner as runner
+
+    root, exp, records, _ = ran
+    shift = root / "shift.yaml"
+    shift.write_text(
+        "base: tiny.yaml\nseeds: [0]\nvariants: [{name: bimapper}]\nrobustness: {suites: [rigs], limit: 2}\n"
+    )
+    monkeypatch.setattr(runner, "train", lambda *a, **k: pytest.fail("a finished run folder must not be trained again"))
+    lines = []
+    exp_shift = load_experiment(shift)
+    [record] = run_experiment(exp_shift, root / "results", root / "runs", echo=lines.append)
+    assert "running" in lines[0]  # tiny-table's record has no robustness rows: not shared
+    assert record["metrics"] == records[0]["metrics"] and record["config_hash"] == records[0]["config_hash"]
+    rob = record["robustness"]
+    assert rob["suites"] == ["rigs"] and rob["limit"] == 2 and rob["samples"] == 2
+    assert len(rob["rigs"]) == 10 and rob["rigs"][-1]["rig"] == "robot-4cam"
+    for row in rob["rigs"]:
+        assert row["drop"] == pytest.approx(row["miou"] - rob["nominal"]["miou"])
+    assert rob["mean_rig_drop"] == pytest.approx(sum(r["drop"] for r in rob["rigs"]) / 10)
+    assert (root / "runs" / f"{record['config_hash']}-seed0" / "robustness" / "robustness.md").is_file()
+    text = report_experiment(exp_shift, root / "results")[0].read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| bimapper | 1 | ") and "taller" not in line)
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert "| variant | n | nominal mIoU | mean rig drop | taller+0.4m |" in text
+    assert cells[2] == f"{100 * rob['nominal']['miou']:.1f}" and cells[3] == f"{100 * rob['mean_rig_drop']:.1f}"
+    # a second run skips; tiny-table's bimapper elsewhere stays as it was
+    run_experiment(exp_shift, root / "results", root / "runs", echo=lines.append)
+    assert lines[-1].endswith("skipped")
+
+
+@pytest.mark.slow
 def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
     root, exp, records, _ = ran
     md, png = report_experiment(exp, root / "results")
@@ -123,6 +155,8 @@ def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
         ("base: tiny-cpu\nvariants: [{name: a/b}]\n", r"variants\[0\]\.name: letters, digits and -_\. only"),
         ("base: tiny-cpu\nvariants: [{name: a, set: [model.chanels=3]}]\n", r"variant a: model\.chanels: unknown key"),
         ("variants: [{name: a}]\n", r"'base' is required"),
+        ("base: tiny-cpu\nvariants: [{name: a}]\nrobustness: {suites: [rig]}\n", r"robustness\.suites: expected some of"),
+        ("base: tiny-cpu\nvariants: [{name: a}]\nrobustness: {limit: 0}\n", r"robustness\.limit: expected a number"),
     ],
 )
 def test_bad_experiment_files_name_the_key(tmp_path, text, message):
@@ -137,7 +171,9 @@ def test_config_hash_names_what_differs_from_the_defaults_not_the_schema_size():
 
     cfg = load_config("synthetic-demo")
     # a key set to its default is the same run: so is a config written before that key existed
-    assert config_hash(with_overrides(cfg, ["camplane.surface=camera", "data.augment.enabled=false"])) == config_hash(cfg)
+    assert config_hash(with_overrides(cfg, ["camplane.surface=camera", "data.augment.enabled=false"])) == config_hash(
+        cfg
+    )
     assert config_hash(with_overrides(cfg, ["seed=7", "name=other"])) == config_hash(cfg)
     assert config_hash(with_overrides(cfg, ["camplane.surface=ground"])) != config_hash(cfg)
     assert config_hash(with_overrides(cfg, ["model.channels=16"])) != config_hash(cfg)

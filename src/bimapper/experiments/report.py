@@ -74,6 +74,8 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         if len(head) > len(cells):
             cells += [_stat([m[f"miou_{b}"] for m in recs if f"miou_{b}" in m]) for b in BANDS]
         lines.append("| " + " | ".join(cells) + " |")
+    if exp.robustness:
+        lines += _robustness_table(exp, fresh)
     stale = [f"{name} seed {r['seed']}" for name, recs in rows.items() for r in recs if r["_stale"]]
     if stale:
         lines += ["", f"Left out, recorded under an older definition of the variant: {', '.join(stale)}."]
@@ -89,6 +91,39 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     md.write_text("\n".join(line for line in lines if line is not None) + "\n")
     png = _bar_chart(exp, fresh, folder / "report.png")
     return md, png
+
+
+def _robustness_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """Per variant: the nominal mIoU on the benchmark's samples, the mean drop over the held-out rigs,
+    each rig's drop and (with the corruption suite) mRR; mean ± std over seeds, points of mIoU."""
+    summaries = {name: [r["robustness"] for r in recs if "robustness" in r] for name, recs in fresh.items()}
+    first = next((s for ss in summaries.values() for s in ss), None)
+    if first is None:
+        return []
+    rigs = [r["rig"] for r in first.get("rigs", [])]
+    head = ["variant", "n", "nominal mIoU"] + (["mean rig drop"] + rigs if rigs else [])
+    head += ["mRR"] if "mRR" in first else []
+    lines = [
+        "",
+        f"## Robustness ({', '.join(exp.robustness.suites)}; first {exp.robustness.limit} samples of `{exp.split}`)",
+        "",
+        "mIoU on the nominal rig, and the paired drop (points) on each held-out rig the model never saw, "
+        "the correct calibration given (docs/ROBUSTNESS.md defines the rigs); mean ± std over the n seeds.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
+    for v in exp.variants:
+        ss = summaries[v.name]
+        cells = [v.name, str(len(ss)), _stat([s["nominal"]["miou"] for s in ss])]
+        if rigs:
+            cells.append(_stat([s["mean_rig_drop"] for s in ss if "mean_rig_drop" in s]))
+            drops = [{r["rig"]: r["drop"] for r in s.get("rigs", [])} for s in ss]
+            cells += [_stat([d[rig] for d in drops if rig in d]) for rig in rigs]
+        if "mRR" in first:
+            cells.append(_stat([s["mRR"] for s in ss if "mRR" in s]))
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
 
 
 def _bar_chart(exp: Experiment, fresh: dict[str, list[dict[str, Any]]], path: Path) -> Path:

@@ -7,7 +7,9 @@ and logs) is not. A second invocation skips runs whose record exists, continues 
 checkpoint, evaluates a run whose training finished but whose record is missing, and refuses a record
 made by another definition of the variant (config hash). Runs are identified by (config hash, seed),
 so a configuration that appears in several experiments (Bi-Mapper's default in Tables 1, 3-7) is
-trained once: its record is copied (``shared_from``) into every experiment that has it.
+trained once: its record is copied (``shared_from``) into every experiment that has it. An experiment
+with a ``robustness`` plan (``calibration-shift``) also runs those suites on each run's checkpoint
+and keeps their summary in the record (``robustness``).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from bimapper.engine.module import read_checkpoint
 from bimapper.engine.prepare import prepare_ground_truth
 from bimapper.engine.train import train
 from bimapper.errors import ConfigError
-from bimapper.experiments.spec import Experiment, Variant, config_hash
+from bimapper.experiments.spec import Experiment, RobustnessPlan, Variant, config_hash
 from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
 
@@ -100,6 +102,10 @@ def _shared(results: Path, wanted: str, seed: int) -> tuple[Path, dict[str, Any]
     return None
 
 
+def _covers(summary: dict[str, Any], plan: RobustnessPlan) -> bool:
+    return summary.get("limit") == plan.limit and set(plan.suites) <= set(summary.get("suites", []))
+
+
 def _trained_epochs(run_dir: Path, wanted: str) -> int | None:
     """Finished epochs of an existing run folder of this definition (None: no checkpoint yet)."""
     last = run_dir / "checkpoints" / "last.ckpt"
@@ -111,6 +117,42 @@ def _trained_epochs(run_dir: Path, wanted: str) -> int | None:
             f"{run_dir}: a run of config {stored}, but the variant now gives {wanted}; delete the folder to start again"
         )
     return int(read_checkpoint(last)["epoch"]) + 1
+
+
+def robustness_summary(record: dict[str, Any], plan: RobustnessPlan) -> dict[str, Any]:
+    """The part of a ``robustness.json`` record kept in a result record: nominal mIoU, then per rig,
+    calibration error and corruption the mIoU and its paired drop (fractions, like ``metrics``)."""
+    from bimapper.robustness import resilience
+
+    out: dict[str, Any] = {**plan.as_dict(), "samples": record["nominal"]["samples"], "nominal": record["nominal"]}
+    if isinstance(record.get("rigs"), list):
+        out["rigs"] = [{"rig": r["rig"], "miou": r["miou"], "drop": r["drop"]} for r in record["rigs"]]
+        out["mean_rig_drop"] = statistics.fmean(r["drop"] for r in record["rigs"])
+    elif "rigs" in record:
+        out["rigs_skipped"] = record["rigs"]["skipped"]
+    if "calibration" in record:
+        keys = ("kind", "scope", "magnitude", "miou", "drop")
+        out["calibration"] = [{k: r[k] for k in keys} for r in record["calibration"]]
+    if "corruptions" in record:
+        out["corruptions"] = [
+            {k: r[k] for k in ("corruption", "severity", "miou", "drop")} for r in record["corruptions"]
+        ]
+        out["mRR"] = resilience(record)["mRR"]
+    return out
+
+
+def _robustness(run_dir: Path, plan: RobustnessPlan, split: str, echo: Callable[[str], None]) -> dict[str, Any]:
+    from bimapper.engine.predict import Predictor
+    from bimapper.robustness import RobustnessOptions, run_robustness, write_report
+
+    checkpoint = run_dir / "checkpoints" / "last.ckpt"
+    predictor = Predictor.from_checkpoint(checkpoint)
+    options = RobustnessOptions(plan.suites, split, plan.limit)
+    record = run_robustness(
+        predictor, options, run_dir / "robustness", log=lambda m: echo(f"  {m}"), checkpoint=str(checkpoint)
+    )
+    write_report(record, run_dir / "robustness")
+    return robustness_summary(record, plan)
 
 
 def _prepare_data(cfg: Config, split: str, workers: int) -> None:
@@ -144,8 +186,9 @@ def _run_one(
         train(cfg, run_dir, resume=resume, force=resume is None)  # force: a folder killed before epoch 0 ended
     trained = time.perf_counter()
     metrics = evaluate_checkpoint(run_dir / "checkpoints" / "last.ckpt", split=exp.split, out_dir=run_dir / "eval")
+    robustness = _robustness(run_dir, exp.robustness, exp.split, echo) if exp.robustness else None
     commit, dirty = _git_commit()
-    return {
+    record = {
         "experiment": exp.name,
         "variant": variant.name,
         "seed": seed,
@@ -158,6 +201,9 @@ def _run_one(
         "command": f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}",
         "metrics": {k: v for k, v in metrics.items() if k != "report"},
     }
+    if robustness is not None:
+        record["robustness"] = robustness
+    return record
 
 
 def run_experiment(
@@ -184,6 +230,8 @@ def run_experiment(
             echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: recorded in {path}, skipped")
             continue
         shared = _shared(results, wanted, seed)
+        if shared is not None and exp.robustness and not _covers(shared[1].get("robustness", {}), exp.robustness):
+            shared = None  # its robustness rows are missing: the run folder is scored (trained again if gone)
         if shared is not None:
             record = {**shared[1], "experiment": exp.name, "variant": variant.name, "shared_from": str(shared[0])}
             record["command"] = f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}"

@@ -11,6 +11,7 @@ seeds, and the paper's figures to print beside ours (docs/experiments.md).
         paper: {miou: 36.4}            # optional: the paper's figures for this row
       - name: lss
         config: [models/lss]           # optional: configs layered over the base
+    robustness: {suites: [rigs], limit: 40}   # optional: `bimapper robustness` on every finished run
 """
 
 from __future__ import annotations
@@ -25,9 +26,10 @@ import yaml
 from bimapper.config import Config, config_to_yaml, load_config, with_overrides
 from bimapper.errors import ConfigError
 
-__all__ = ["Experiment", "Variant", "config_hash", "load_experiment"]
+__all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_experiment"]
 
-_TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description"}
+_TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness"}
+_ROBUSTNESS_KEYS = {"suites", "limit"}
 _VARIANT_KEYS = {"name", "config", "set", "paper", "description"}
 
 
@@ -43,6 +45,18 @@ class Variant:
 
 
 @dataclass(frozen=True)
+class RobustnessPlan:
+    """The robustness suites run on each finished run's checkpoint (first ``limit`` samples of the
+    experiment's split); their summary goes into the run's record."""
+
+    suites: tuple[str, ...] = ("rigs",)
+    limit: int = 40
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"suites": list(self.suites), "limit": self.limit}
+
+
+@dataclass(frozen=True)
 class Experiment:
     name: str
     base: tuple[str, ...]
@@ -51,6 +65,7 @@ class Experiment:
     split: str = "val"
     path: Path = Path("experiment.yaml")  # the file; configs named relative to its folder resolve there
     description: str = ""
+    robustness: RobustnessPlan | None = None
 
     @property
     def folder(self) -> Path:
@@ -102,6 +117,26 @@ def _strings(value: Any, where: str) -> tuple[str, ...]:
     if not isinstance(items, list) or not all(isinstance(v, str) for v in items):
         raise ConfigError(f"{where}: expected a string or a list of strings, got {value!r}")
     return tuple(items)
+
+
+def _robustness(value: Any, where: str) -> RobustnessPlan | None:
+    from bimapper.robustness import SUITES
+
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a mapping with suites and limit, got {value!r}")
+    unknown = sorted(set(value) - _ROBUSTNESS_KEYS)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(_ROBUSTNESS_KEYS)}")
+    suites = _strings(value.get("suites", ["rigs"]), f"{where}.suites")
+    bad = sorted(set(suites) - set(SUITES))
+    if bad or not suites:
+        raise ConfigError(f"{where}.suites: expected some of {list(SUITES)}, got {list(suites)}")
+    limit = value.get("limit", 40)
+    if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
+        raise ConfigError(f"{where}.limit: expected a number of samples >= 1, got {limit!r}")
+    return RobustnessPlan(tuple(dict.fromkeys(suites)), limit)
 
 
 def load_experiment(path: str | Path) -> Experiment:
@@ -157,6 +192,7 @@ def load_experiment(path: str | Path) -> Experiment:
         str(data.get("split", "val")),
         path,
         str(data.get("description", "")),
+        _robustness(data.get("robustness"), f"{path}.robustness"),
     )
     for v in exp.variants:  # every variant must resolve before anything runs
         exp.config(v, exp.seeds[0])
