@@ -34,6 +34,7 @@ from bimapper.errors import ConfigError
 from bimapper.experiments.spec import Experiment, RobustnessPlan, Variant, config_hash
 from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
+from bimapper.synthetic.export.cached import cam2bev_export_folder, ensure_cam2bev_export
 
 __all__ = ["record_path", "run_experiment"]
 
@@ -58,7 +59,10 @@ def _git_commit() -> tuple[str | None, bool | None]:
 
 def _with_caches(cfg: Config, runs: Path) -> Config:
     """Shared render and GT caches for the experiment's synthetic runs (unless the config names its own):
-    one render cache per (seed, data settings), checked against its recorded settings on use."""
+    one render cache per (seed, data settings), checked against its recorded settings on use. A
+    Cam2BEV run without a ``data.root`` reads the synthetic world's Cam2BEV export (one per settings)."""
+    if cfg.data.dataset == "cam2bev" and cfg.data.root is None:
+        return with_overrides(cfg, [f"data.root={cam2bev_export_folder(cfg, runs / '_cache')}"])
     if cfg.data.dataset != "synthetic":
         return cfg
     sets = []
@@ -155,7 +159,9 @@ def _robustness(run_dir: Path, plan: RobustnessPlan, split: str, echo: Callable[
     return robustness_summary(record, plan)
 
 
-def _prepare_data(cfg: Config, split: str, workers: int) -> None:
+def _prepare_data(cfg: Config, split: str, workers: int, runs: Path) -> None:
+    if cfg.data.dataset == "cam2bev" and Path(cfg.data.root) == cam2bev_export_folder(cfg, runs / "_cache"):
+        ensure_cam2bev_export(cfg, runs / "_cache")
     if cfg.data.dataset == "synthetic" and cfg.data.synthetic.cache is not None:
         for s in ("train", split):
             render_split(cfg, s, cfg.data.synthetic.cache, workers)
@@ -177,7 +183,7 @@ def _run_one(
     cfg = _with_caches(cfg, runs)  # wanted: the hash of the variant's own config, before the caches
     run_dir = runs / f"{wanted}-seed{seed}"
     start = time.perf_counter()
-    _prepare_data(cfg, exp.split, workers)
+    _prepare_data(cfg, exp.split, workers, runs)
     epochs = _trained_epochs(run_dir, config_hash(with_absolute_paths(cfg)))  # the folder's config names the caches
     if epochs is None or epochs < cfg.train.epochs:
         resume = None if epochs is None else str(run_dir / "checkpoints" / "last.ckpt")
