@@ -183,6 +183,7 @@ def _run_one(
     cfg = _with_caches(cfg, runs)  # wanted: the hash of the variant's own config, before the caches
     run_dir = runs / f"{wanted}-seed{seed}"
     start = time.perf_counter()
+    commit, dirty = _git_commit()  # the code that runs: a checkout may move on during a long run
     _prepare_data(cfg, exp.split, workers, runs)
     epochs = _trained_epochs(run_dir, config_hash(with_absolute_paths(cfg)))  # the folder's config names the caches
     if epochs is None or epochs < cfg.train.epochs:
@@ -193,7 +194,6 @@ def _run_one(
     trained = time.perf_counter()
     metrics = evaluate_checkpoint(run_dir / "checkpoints" / "last.ckpt", split=exp.split, out_dir=run_dir / "eval")
     robustness = _robustness(run_dir, exp.robustness, exp.split, echo) if exp.robustness else None
-    commit, dirty = _git_commit()
     record = {
         "experiment": exp.name,
         "variant": variant.name,
