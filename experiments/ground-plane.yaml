@@ -1,0 +1,17 @@
+# Issue 17's geometry question: does the LV stream carry over to other rigs when its grid lies on the
+# road (camplane.surface: ground) instead of the paper's plane 1 m below each camera? Each row is
+# trained on the nominal rig and scored on the held-out rigs of calibration-shift (the correct
+# calibration given); LV-only separates the LV geometry from the calibration-free GV stream.
+# The paper-plane rows are calibration-shift's runs (shared by config hash).
+#   bimapper experiment run experiments/ground-plane.yaml && bimapper experiment report experiments/ground-plane.yaml
+name: ground-plane
+description: "Paper plane vs ground plane for the LV stream, on held-out rigs, demo budget."
+base: synthetic-demo
+seeds: [0, 1, 2]
+split: val
+robustness: {suites: [rigs], limit: 40}
+variants:
+  - {name: lv_only, config: [models/lv_only]}
+  - {name: lv_only_ground, config: [models/lv_only], set: [camplane.surface=ground]}
+  - {name: bimapper, config: [models/bimapper]}
+  - {name: bimapper_ground, config: [models/bimapper], set: [camplane.surface=ground]}
