@@ -130,6 +130,40 @@ def test_a_robustness_plan_scores_the_finished_run_folder_and_reports_each_rigs_
 
 
 @pytest.mark.slow
+def test_status_lists_recorded_copyable_stale_and_left_runs_and_counts_distinct_trainings(ran, tmp_path, capsys):
+    root, exp, records, _ = ran
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    plan = tmp_path / "plan.yaml"  # same as tiny-table's bimapper / a new config / a robustness plan on bimapper
+    plan.write_text(
+        "base: tiny.yaml\nseeds: [0, 1]\nvariants:\n  - {name: same, set: [model.fusion.lv_weight=0.1]}\n"
+        "  - {name: new, set: [model.channels=8]}\n"
+    )
+    shift = tmp_path / "rigs.yaml"
+    shift.write_text("base: tiny.yaml\nseeds: [0]\nvariants: [{name: b}]\nrobustness: {suites: [rigs], limit: 3}\n")
+    stale = tmp_path / "tiny-table.yaml"  # tiny-table with its gv row changed
+    stale.write_text(
+        EXPERIMENT.replace("config: [models/gv_only]", "config: [models/gv_only]\n    set: [model.channels=8]")
+    )
+    files = [str(stale), str(plan), str(shift)]
+    assert main(["experiment", "status", *files, "--results", str(root / "results")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    state = {line.split(":")[0]: line.split(": ", 1)[1].split(" (config")[0] for line in out[:-1]}
+    assert state["tiny-table/bimapper seed 1"] == "recorded" and state["tiny-table/gv seed 0"] == "stale"
+    assert state["plan/same seed 0"] == f"shared from {root / 'results/tiny-table/bimapper/seed0.json'}"
+    assert state["plan/new seed 1"] == "to run"
+    assert state["rigs/b seed 0"] == "to run"  # the copyable record has no robustness rows
+    # the changed gv row and plan/new are two configs (2 seeds each); rigs/b is tiny-table's bimapper config
+    hashes = {
+        line.split("(config ")[1].rstrip(")") for line in out[:-1] if "tiny-table/gv" in line or "plan/new" in line
+    }
+    assert len(hashes) == 2
+    assert out[-1] == (
+        "9 (variant, seed): 2 recorded, 2 can be copied from another record, 2 recorded under an older definition, "
+        "3 to run: 5 distinct runs (config, seed) left"
+    )
+
+
+@pytest.mark.slow
 def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
     root, exp, records, _ = ran
     md, png = report_experiment(exp, root / "results")
@@ -155,7 +189,10 @@ def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
         ("base: tiny-cpu\nvariants: [{name: a/b}]\n", r"variants\[0\]\.name: letters, digits and -_\. only"),
         ("base: tiny-cpu\nvariants: [{name: a, set: [model.chanels=3]}]\n", r"variant a: model\.chanels: unknown key"),
         ("variants: [{name: a}]\n", r"'base' is required"),
-        ("base: tiny-cpu\nvariants: [{name: a}]\nrobustness: {suites: [rig]}\n", r"robustness\.suites: expected some of"),
+        (
+            "base: tiny-cpu\nvariants: [{name: a}]\nrobustness: {suites: [rig]}\n",
+            r"robustness\.suites: expected some of",
+        ),
         ("base: tiny-cpu\nvariants: [{name: a}]\nrobustness: {limit: 0}\n", r"robustness\.limit: expected a number"),
     ],
 )

@@ -36,7 +36,7 @@ from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
 from bimapper.synthetic.export.cached import cam2bev_export_folder, ensure_cam2bev_export
 
-__all__ = ["record_path", "run_experiment"]
+__all__ = ["record_path", "run_experiment", "shareable_record"]
 
 
 def record_path(results: Path, exp: Experiment, variant: str, seed: int) -> Path:
@@ -108,6 +108,17 @@ def _shared(results: Path, wanted: str, seed: int) -> tuple[Path, dict[str, Any]
 
 def _covers(summary: dict[str, Any], plan: RobustnessPlan) -> bool:
     return summary.get("limit") == plan.limit and set(plan.suites) <= set(summary.get("suites", []))
+
+
+def shareable_record(
+    results: Path, wanted: str, seed: int, plan: RobustnessPlan | None
+) -> tuple[Path, dict[str, Any]] | None:
+    """A record of this configuration and seed that a run of an experiment with ``plan`` can copy: one
+    without the plan's robustness rows cannot (the run folder is scored then, trained again if gone)."""
+    shared = _shared(results, wanted, seed)
+    if shared is not None and plan is not None and not _covers(shared[1].get("robustness", {}), plan):
+        return None
+    return shared
 
 
 def _trained_epochs(run_dir: Path, wanted: str) -> int | None:
@@ -235,9 +246,7 @@ def run_experiment(
             times.append(records[-1]["wall_time_s"])
             echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: recorded in {path}, skipped")
             continue
-        shared = _shared(results, wanted, seed)
-        if shared is not None and exp.robustness and not _covers(shared[1].get("robustness", {}), exp.robustness):
-            shared = None  # its robustness rows are missing: the run folder is scored (trained again if gone)
+        shared = shareable_record(results, wanted, seed, exp.robustness)
         if shared is not None:
             record = {**shared[1], "experiment": exp.name, "variant": variant.name, "shared_from": str(shared[0])}
             record["command"] = f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}"

@@ -1,4 +1,4 @@
-"""``bimapper experiment run|report``: the paper's tables as resumable, seeded experiments."""
+"""``bimapper experiment run|report|status``: the paper's tables as resumable, seeded experiments."""
 
 from __future__ import annotations
 
@@ -9,8 +9,12 @@ from bimapper.errors import ConfigError
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("action", choices=["run", "report"], help="run the missing runs, or write the report")
-    parser.add_argument("file", help="experiment YAML (experiments/*.yaml)")
+    parser.add_argument(
+        "action",
+        choices=["run", "report", "status"],
+        help="run the missing runs, write the report, or list what is recorded and what is left",
+    )
+    parser.add_argument("file", nargs="+", help="experiment YAML (experiments/*.yaml); status takes several")
     parser.add_argument("--seeds", help="comma-separated seeds instead of the file's, e.g. 0,1,2")
     parser.add_argument("--only", help="comma-separated variant names")
     parser.add_argument("--results", default="results", help="result records folder (default: results)")
@@ -31,8 +35,14 @@ def _ints(text: str) -> tuple[int, ...]:
 @command("experiment", "Run an experiment's variants x seeds resumably, or report them with error bars", _arguments)
 def run(args: argparse.Namespace) -> int:
     from bimapper.experiments import load_experiment, report_experiment, run_experiment
+    from bimapper.experiments.status import experiment_status, status_lines
 
-    exp = load_experiment(args.file)
+    if args.action == "status":
+        print("\n".join(status_lines(experiment_status([load_experiment(f) for f in args.file], args.results))))
+        return 0
+    if len(args.file) != 1:
+        raise ConfigError(f"experiment {args.action}: one experiment file at a time, got {len(args.file)}")
+    exp = load_experiment(args.file[0])
     if args.action == "run":
         only = tuple(n.strip() for n in args.only.split(",") if n.strip()) if args.only else None
         seeds = _ints(args.seeds) if args.seeds else None
