@@ -15,3 +15,8 @@ variants:
   - {name: lv_only_ground, config: [models/lv_only], set: [camplane.surface=ground]}
   - {name: bimapper, config: [models/bimapper]}
   - {name: bimapper_ground, config: [models/bimapper], set: [camplane.surface=ground]}
+  # the same two with the training rigs randomised (synthetic-demo-robust's ranges; the held-out towns
+  # keep the nominal rig): can a geometry that follows the rig and a training set of many rigs together
+  # keep the nominal mIoU and the held-out rigs within 3 points (issue 17's target)?
+  - {name: lv_only_ground_rand, config: [synthetic-demo-robust, models/lv_only], set: [camplane.surface=ground]}
+  - {name: bimapper_ground_rand, config: [synthetic-demo-robust, models/bimapper], set: [camplane.surface=ground]}

@@ -121,15 +121,23 @@ def shareable_record(
     return shared
 
 
-def _trained_epochs(run_dir: Path, wanted: str) -> int | None:
-    """Finished epochs of an existing run folder of this definition (None: no checkpoint yet)."""
+def _run_identity(cfg: Config) -> str:
+    """A run folder's identity: its config hash without the cache locations (a cache is checked against
+    its recorded settings on use, so where it lives does not change the run)."""
+    return config_hash(with_overrides(cfg, ["data.synthetic.cache=null", "gt.cache=null"]))
+
+
+def _trained_epochs(run_dir: Path, cfg: Config) -> int | None:
+    """Finished epochs of an existing run folder of this definition and seed (None: no checkpoint yet)."""
     last = run_dir / "checkpoints" / "last.ckpt"
     if not last.is_file():
         return None
-    stored = config_hash(load_config(run_dir / "config.yaml"))
-    if stored != wanted:
+    stored = load_config(run_dir / "config.yaml")
+    have, wanted = _run_identity(stored), _run_identity(cfg)
+    if have != wanted or stored.seed != cfg.seed:
         raise ConfigError(
-            f"{run_dir}: a run of config {stored}, but the variant now gives {wanted}; delete the folder to start again"
+            f"{run_dir}: a run of config {have} seed {stored.seed}, but the variant now gives {wanted} seed "
+            f"{cfg.seed}; delete the folder to start again"
         )
     return int(read_checkpoint(last)["epoch"]) + 1
 
@@ -196,7 +204,7 @@ def _run_one(
     start = time.perf_counter()
     commit, dirty = _git_commit()  # the code that runs: a checkout may move on during a long run
     _prepare_data(cfg, exp.split, workers, runs)
-    epochs = _trained_epochs(run_dir, config_hash(with_absolute_paths(cfg)))  # the folder's config names the caches
+    epochs = _trained_epochs(run_dir, with_absolute_paths(cfg))
     if epochs is None or epochs < cfg.train.epochs:
         resume = None if epochs is None else str(run_dir / "checkpoints" / "last.ckpt")
         if resume:
