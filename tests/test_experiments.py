@@ -3,6 +3,7 @@ refused when the definition changed; the report with mean +- std, n and the pape
 
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -149,7 +150,8 @@ def test_status_lists_recorded_copyable_stale_and_left_runs_and_counts_distinct_
     out = capsys.readouterr().out.splitlines()
     state = {line.split(":")[0]: line.split(": ", 1)[1].split(" (config")[0] for line in out[:-1]}
     assert state["tiny-table/bimapper seed 1"] == "recorded" and state["tiny-table/gv seed 0"] == "stale"
-    assert state["plan/same seed 0"] == f"shared from {root / 'results/tiny-table/bimapper/seed0.json'}"
+    source = state["plan/same seed 0"].removeprefix("shared from ")  # tiny-table's record or another test's copy
+    assert json.loads(Path(source).read_text())["config_hash"] == records[0]["config_hash"]
     assert state["plan/new seed 1"] == "to run"
     assert state["rigs/b seed 0"] == "to run"  # the copyable record has no robustness rows
     # the changed gv row and plan/new are two configs (2 seeds each); rigs/b is tiny-table's bimapper config
@@ -161,6 +163,30 @@ def test_status_lists_recorded_copyable_stale_and_left_runs_and_counts_distinct_
         "9 (variant, seed): 2 recorded, 2 can be copied from another record, 2 recorded under an older definition, "
         "3 to run: 5 distinct runs (config, seed) left"
     )
+
+
+@pytest.mark.slow
+def test_a_finished_training_elsewhere_is_scored_not_retrained_and_a_wrong_seed_is_refused(ran, tmp_path, monkeypatch):
+    import yaml
+
+    import bimapper.experiments.runner as runner
+
+    root, exp, records, _ = ran
+    src = root / "runs" / f"{records[0]['config_hash']}-seed0"
+    runs = tmp_path / "runs"
+    folder = runs / src.name
+    shutil.copytree(src, folder)
+    data = yaml.safe_load((folder / "config.yaml").read_text())
+    data["data"]["synthetic"]["cache"], data["gt"]["cache"] = None, None  # as `bimapper train` leaves it
+    (folder / "config.yaml").write_text(yaml.safe_dump(data))
+    monkeypatch.setattr(runner, "train", lambda *a, **k: pytest.fail("a finished training must not run again"))
+    [again] = run_experiment(exp, tmp_path / "results", runs, only=("bimapper",), seeds=(0,), echo=lambda _: None)
+    assert {k: v for k, v in again["metrics"].items() if k != "checkpoint"} == {
+        k: v for k, v in records[0]["metrics"].items() if k != "checkpoint"
+    }
+    shutil.move(folder, runs / f"{records[0]['config_hash']}-seed1")  # seed 0's training under seed 1's name
+    with pytest.raises(ConfigError, match=r"a run of config \w+ seed 0, but the variant now gives \w+ seed 1"):
+        run_experiment(exp, tmp_path / "results", runs, only=("bimapper",), seeds=(1,), echo=lambda _: None)
 
 
 @pytest.mark.slow
