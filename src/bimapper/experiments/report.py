@@ -35,9 +35,11 @@ def _stat(values: list[float], scale: float = 100.0, digits: int = 1) -> str:
     if not values:
         return "-"
     mean = statistics.fmean(values) * scale
+    text = f"{mean:.{digits}f}"
+    text = text.lstrip("-") if float(text) == 0 else text  # no "-0.0"
     if len(values) == 1:
-        return f"{mean:.{digits}f}"
-    return f"{mean:.{digits}f} ± {statistics.stdev(values) * scale:.{digits}f}"
+        return text
+    return f"{text} ± {statistics.stdev(values) * scale:.{digits}f}"
 
 
 def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple[Path, Path]:
