@@ -87,3 +87,20 @@ def test_draws_are_a_function_of_seed_epoch_and_index(cfg):
     assert batch["images"].shape[0] == 2 and batch["bev_gt"].shape[0] == 2
     with pytest.raises(ConfigError, match="image_scale"):
         with_overrides(cfg, ["data.augment.image_scale=[1.2, 0.9]"])
+
+
+def test_the_robust_augmented_preset_scales_images_with_k_and_leaves_the_ego_frame(tmp_path):
+    from bimapper.config import with_overrides
+
+    tiny = [
+        "data.synthetic.scenes={train: 1, val: 1, test: 1}",
+        "data.synthetic.frames=2",
+        "data.synthetic.towns={train: 1, val: 1, test: 1}",
+        f"gt.cache={tmp_path}",
+    ]
+    aug = load_config("synthetic-demo-robust-aug", tiny)
+    plain = with_overrides(aug, ["data.augment.enabled=false"])
+    a, b = make_dataset(aug, "train")[0], make_dataset(plain, "train")[0]
+    scale = a["intrinsics"][:, 0, 0] / b["intrinsics"][:, 0, 0]  # one factor for every camera of the sample
+    assert 0.85 <= float(scale[0]) <= 1.15 and torch.allclose(scale, scale[0]) and float(scale[0]) != 1.0
+    assert torch.equal(a["ego_T_cam"], b["ego_T_cam"]) and torch.equal(a["bev_gt"], b["bev_gt"])  # no BEV rotation
