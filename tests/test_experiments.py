@@ -240,3 +240,31 @@ def test_config_hash_names_what_differs_from_the_defaults_not_the_schema_size():
     assert config_hash(with_overrides(cfg, ["seed=7", "name=other"])) == config_hash(cfg)
     assert config_hash(with_overrides(cfg, ["camplane.surface=ground"])) != config_hash(cfg)
     assert config_hash(with_overrides(cfg, ["model.channels=16"])) != config_hash(cfg)
+
+
+def test_robustness_summary_keeps_each_rows_miou_and_drop_and_mrr_by_hand():
+    from bimapper.experiments.runner import robustness_summary
+    from bimapper.experiments.spec import RobustnessPlan
+
+    nominal = {"miou": 0.4, "iou": {"a": 0.4}, "samples": 3}
+    record = {
+        "nominal": nominal,
+        "rigs": [
+            {"rig": "r1", "miou": 0.3, "drop": -0.1, "iou": {}},
+            {"rig": "r2", "miou": 0.4, "drop": 0.0, "iou": {}},
+        ],
+        "calibration": [{"kind": "yaw", "unit": "deg", "scope": "rig", "magnitude": 2.0, "miou": 0.2, "drop": -0.2}],
+        "corruptions": [
+            {"corruption": "fog", "severity": s, "miou": m, "drop": m - 0.4, "iou": {}}
+            for s, m in ((1, 0.4), (2, 0.2), (3, 0.0))
+        ]
+        + [{"corruption": "snow", "severity": s, "miou": 0.4, "drop": 0.0, "iou": {}} for s in (1, 2, 3)],
+    }
+    out = robustness_summary(record, RobustnessPlan(("rigs", "calibration", "corruptions"), 3))
+    assert out["suites"] == ["rigs", "calibration", "corruptions"] and out["limit"] == 3 and out["samples"] == 3
+    assert out["rigs"] == [{"rig": "r1", "miou": 0.3, "drop": -0.1}, {"rig": "r2", "miou": 0.4, "drop": 0.0}]
+    assert out["mean_rig_drop"] == pytest.approx(-0.05)
+    assert out["calibration"] == [{"kind": "yaw", "scope": "rig", "magnitude": 2.0, "miou": 0.2, "drop": -0.2}]
+    assert out["mRR"] == pytest.approx((0.6 / 1.2 + 1.0) / 2)  # fog: (0.4 + 0.2 + 0) / (3 x 0.4); snow: 1
+    skipped = robustness_summary({"nominal": nominal, "rigs": {"skipped": "no renderer"}}, RobustnessPlan())
+    assert skipped["rigs_skipped"] == "no renderer" and "rigs" not in skipped
