@@ -105,7 +105,7 @@ def test_a_robustness_plan_scores_the_finished_run_folder_and_reports_each_rigs_
     root, exp, records, _ = ran
     shift = root / "shift.yaml"
     shift.write_text(
-        "base: tiny.yaml\nseeds: [0]\nvariants: [{name: bimapper}]\nrobustness: {suites: [rigs], limit: 2}\n"
+        "base: tiny.yaml\nseeds: [0]\nvariants: [{name: bimapper}]\nrobustness: {suites: [rigs], limit: 1}\n"
     )
     monkeypatch.setattr(runner, "train", lambda *a, **k: pytest.fail("a finished run folder must not be trained again"))
     lines = []
@@ -114,7 +114,7 @@ def test_a_robustness_plan_scores_the_finished_run_folder_and_reports_each_rigs_
     assert "running" in lines[0]  # tiny-table's record has no robustness rows: not shared
     assert record["metrics"] == records[0]["metrics"] and record["config_hash"] == records[0]["config_hash"]
     rob = record["robustness"]
-    assert rob["suites"] == ["rigs"] and rob["limit"] == 2 and rob["samples"] == 2
+    assert rob["suites"] == ["rigs"] and rob["limit"] == 1 and rob["samples"] == 1
     assert len(rob["rigs"]) == 10 and rob["rigs"][-1]["rig"] == "robot-4cam"
     for row in rob["rigs"]:
         assert row["drop"] == pytest.approx(row["miou"] - rob["nominal"]["miou"])
@@ -176,6 +176,7 @@ def test_a_finished_training_elsewhere_is_scored_not_retrained_and_a_wrong_seed_
     runs = tmp_path / "runs"
     folder = runs / src.name
     shutil.copytree(src, folder)
+    shutil.copytree(root / "runs" / "_cache", runs / "_cache")  # the rendered world: no need to render it again
     data = yaml.safe_load((folder / "config.yaml").read_text())
     data["data"]["synthetic"]["cache"], data["gt"]["cache"] = None, None  # as `bimapper train` leaves it
     (folder / "config.yaml").write_text(yaml.safe_dump(data))

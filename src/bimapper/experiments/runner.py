@@ -203,8 +203,8 @@ def _run_one(
     run_dir = runs / f"{wanted}-seed{seed}"
     start = time.perf_counter()
     commit, dirty = _git_commit()  # the code that runs: a checkout may move on during a long run
+    epochs = _trained_epochs(run_dir, with_absolute_paths(cfg))  # before rendering: a wrong folder fails fast
     _prepare_data(cfg, exp.split, workers, runs)
-    epochs = _trained_epochs(run_dir, with_absolute_paths(cfg))
     if epochs is None or epochs < cfg.train.epochs:
         resume = None if epochs is None else str(run_dir / "checkpoints" / "last.ckpt")
         if resume:
