@@ -30,29 +30,34 @@ def synthetic_source(cfg: Config) -> Config:
 
 
 def _settings(cfg: Config) -> dict:
-    src = synthetic_source(cfg)
-    src = with_overrides(
-        src, ["data.rig=cam2bev-1_FRLR", "data.synthetic.calibration_jitter=false", "data.synthetic.body_motion=false"]
-    )
-    return {
+    """Everything that changes the export, as it reads back from the marker (JSON types)."""
+    from bimapper.synthetic.export.cam2bev import export_config
+
+    src = export_config(synthetic_source(cfg))
+    settings = {
         "format": "cam2bev-1_FRLR",
         "scenes": {s: src.data.synthetic.scenes[s] for s in ("train", "val")},
         **{s: render_settings(src, s) for s in ("train", "val")},
     }
+    return json.loads(json.dumps(settings))
+
+
+def _folder(cfg: Config, folder: str | Path, settings: dict) -> Path:
+    key = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
+    return Path(folder) / f"cam2bev-seed{cfg.seed}-{key}"
 
 
 def cam2bev_export_folder(cfg: Config, folder: str | Path) -> Path:
     """Where the export of ``cfg``'s synthetic world lives under ``folder``."""
-    key = hashlib.sha256(json.dumps(_settings(cfg), sort_keys=True).encode()).hexdigest()[:12]
-    return Path(folder) / f"cam2bev-seed{cfg.seed}-{key}"
+    return _folder(cfg, folder, _settings(cfg))
 
 
 def ensure_cam2bev_export(cfg: Config, folder: str | Path) -> Path:
     """Export ``cfg``'s synthetic world under ``folder`` unless a complete export is there; its path."""
     from bimapper.synthetic.export.cam2bev import export_cam2bev
 
-    out = cam2bev_export_folder(cfg, folder)
-    settings = json.loads(json.dumps(_settings(cfg)))  # as it reads back from the marker
+    settings = _settings(cfg)
+    out = _folder(cfg, folder, settings)
     marker = out / MARKER
     if marker.is_file() and json.loads(marker.read_text()).get("settings") == settings:
         return out

@@ -32,7 +32,7 @@ from bimapper.rigs import Rig
 from bimapper.synthetic.dataset import cached_town, scene_of
 from bimapper.synthetic.render import Renderer, polygon_contours
 
-__all__ = ["export_cam2bev", "bev_label", "occlusion_mask"]
+__all__ = ["export_cam2bev", "export_config", "bev_label", "occlusion_mask"]
 
 _COLOUR = {name: rgb for rgb, (name, _) in PALETTE.items()}
 _BOX_COLOUR = {
@@ -110,13 +110,18 @@ def occlusion_mask(blocking: np.ndarray, rig: Rig, geom: LabelGeometry, bins: in
     return ~visible
 
 
+def export_config(cfg: Config) -> Config:
+    """``cfg`` as the export renders it: the Cam2BEV rig, fixed (no calibration jitter or body motion)."""
+    return with_overrides(
+        cfg, ["data.rig=cam2bev-1_FRLR", "data.synthetic.calibration_jitter=false", "data.synthetic.body_motion=false"]
+    )
+
+
 def export_cam2bev(cfg: Config, out: str | Path, splits: tuple[str, ...] = ("train", "val")) -> int:
     """Export ``splits`` of the synthetic world (scenes x frames of ``cfg``) to ``out``; returns the sample count."""
     if cfg.data.dataset != "synthetic":
         raise ConfigError(f"data.dataset: export-cam2bev exports the synthetic world, not '{cfg.data.dataset}'")
-    cfg = with_overrides(
-        cfg, ["data.rig=cam2bev-1_FRLR", "data.synthetic.calibration_jitter=false", "data.synthetic.body_motion=false"]
-    )
+    cfg = export_config(cfg)
     geom = LabelGeometry.from_rig(cfg.data.rig)
     out = Path(out)
     sc = cfg.data.synthetic
