@@ -129,11 +129,12 @@ def _robustness(value: Any, where: str) -> RobustnessPlan | None:
     unknown = sorted(set(value) - _ROBUSTNESS_KEYS)
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(_ROBUSTNESS_KEYS)}")
-    suites = _strings(value.get("suites", ["rigs"]), f"{where}.suites")
+    default = RobustnessPlan()
+    suites = _strings(value.get("suites", list(default.suites)), f"{where}.suites")
     bad = sorted(set(suites) - set(SUITES))
     if bad or not suites:
         raise ConfigError(f"{where}.suites: expected some of {list(SUITES)}, got {list(suites)}")
-    limit = value.get("limit", 40)
+    limit = value.get("limit", default.limit)
     if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
         raise ConfigError(f"{where}.limit: expected a number of samples >= 1, got {limit!r}")
     return RobustnessPlan(tuple(dict.fromkeys(suites)), limit)
