@@ -2,7 +2,11 @@
 refused when the definition changed; the report with mean +- std, n and the paper's column."""
 
 import json
+import os
 import shutil
+import socket
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -10,6 +14,7 @@ import pytest
 from bimapper.cli import main
 from bimapper.errors import ConfigError
 from bimapper.experiments import load_experiment, report_experiment, run_experiment
+from bimapper.experiments.runner import run_lock
 
 TINY = """base: tiny-cpu.yaml
 data:
@@ -82,6 +87,36 @@ def test_a_run_cut_short_resumes_from_its_checkpoint_to_the_same_result(ran):
     )
     assert any("resuming after epoch 1 of 2" in line for line in lines)
     assert redo[0]["metrics"]["miou"] == records[1]["metrics"]["miou"]  # exact resume: the same model
+
+
+@pytest.mark.slow
+def test_a_run_in_use_by_a_live_process_is_refused_and_a_dead_holders_lock_is_taken_over(ran, tmp_path):
+    root, exp, records, _ = ran
+    run_dir = root / "runs" / f"{records[2]['config_hash']}-seed0"
+    record = root / "results" / "tiny-table" / "gv" / "seed0.json"
+    saved = record.read_text()
+    record.unlink()
+    lock = run_dir.with_name(run_dir.name + ".lock")
+    host = socket.gethostname()
+    lock.write_text(json.dumps({"pid": os.getpid(), "host": host, "started": "2026-12-17 09:00:00"}))
+    before = sorted(p.name for p in (run_dir / "checkpoints").iterdir())
+    try:
+        held = rf"{run_dir}: in use by process {os.getpid()} on {host} since 2026-12-17"
+        with pytest.raises(ConfigError, match=held):
+            run_experiment(exp, root / "results", root / "runs", only=("gv",), seeds=(0,), echo=lambda _: None)
+        assert not record.exists() and sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == before
+        dead = subprocess.Popen([sys.executable, "-c", "pass"])
+        dead.wait()
+        lock.write_text(json.dumps({"pid": dead.pid, "host": host, "started": "2026-12-17 09:00:00"}))
+        with run_lock(run_dir):  # the dead holder's lock is taken over and ours removed afterwards
+            assert json.loads(lock.read_text())["pid"] == os.getpid()
+            with pytest.raises(ConfigError, match="in use by process"):
+                with run_lock(run_dir):
+                    pass
+        assert not lock.exists()
+    finally:
+        lock.unlink(missing_ok=True)
+        record.write_text(saved)
 
 
 @pytest.mark.slow

@@ -17,10 +17,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import socket
 import statistics
 import subprocess
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -119,6 +121,51 @@ def shareable_record(
     if shared is not None and plan is not None and not _covers(shared[1].get("robustness", {}), plan):
         return None
     return shared
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+@contextmanager
+def run_lock(run_dir: Path) -> Iterator[None]:
+    """Hold ``<run_dir>.lock`` while a run trains or scores: a second runner on the same (config, seed),
+    from another experiment that shares it or another shell, stops with the holder's pid instead of
+    writing the same checkpoints. A lock left by a process that died is taken over."""
+    lock = run_dir.with_name(run_dir.name + ".lock")
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    me = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                holder = json.loads(lock.read_text())
+            except (OSError, ValueError):
+                holder = {}
+            pid = holder.get("pid")
+            if isinstance(pid, int) and (holder.get("host") != me["host"] or _alive(pid)):
+                raise ConfigError(
+                    f"{run_dir}: in use by process {pid} on {holder.get('host')} since {holder.get('started')} "
+                    f"(lock {lock}); wait for it to finish, or delete the lock if that process is gone"
+                ) from None
+            lock.unlink(missing_ok=True)  # its holder died (or the lock is unreadable): take it over
+            continue
+        with os.fdopen(fd, "w") as f:
+            json.dump(me, f)
+        break
+    else:
+        raise ConfigError(f"{run_dir}: could not take the lock {lock}")
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
 
 
 def _run_identity(cfg: Config) -> str:
@@ -265,7 +312,8 @@ def run_experiment(
         left = len(jobs) - i + 1
         eta = f", about {statistics.median(times) * left / 60:.0f} min left" if times else ""
         echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: running (config {wanted}{eta})")
-        record = _run_one(exp, variant, seed, cfg, wanted, runs, workers, echo)
+        with run_lock(runs / f"{wanted}-seed{seed}"):
+            record = _run_one(exp, variant, seed, cfg, wanted, runs, workers, echo)
         _write_json(path, record)
         records.append(record)
         times.append(record["wall_time_s"])
