@@ -198,6 +198,20 @@ def test_status_lists_recorded_copyable_stale_and_left_runs_and_counts_distinct_
         "9 (variant, seed): 2 recorded, 2 can be copied from another record, 2 recorded under an older definition, "
         "3 to run: 5 distinct runs (config, seed) left"
     )
+    new = next(line for line in out if line.startswith("plan/new seed 1:")).split("(config ")[1].rstrip(")")
+    lock = root / "runs" / f"{new}-seed1.lock"  # a runner on it now: the line says so, the count stays
+    lock.write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(), "started": "2026-12-17 09:00:00"}))
+    try:
+        assert (
+            main(["experiment", "status", *files, "--results", str(root / "results"), "--runs", str(root / "runs")])
+            == 0
+        )
+    finally:
+        lock.unlink()
+    busy = capsys.readouterr().out.splitlines()
+    held = f"running now (pid {os.getpid()} on {socket.gethostname()} since 2026-12-17 09:00:00)"
+    assert f"plan/new seed 1: {held} (config {new})" in busy
+    assert busy[-1] == out[-1]
 
 
 @pytest.mark.slow

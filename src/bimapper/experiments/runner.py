@@ -38,7 +38,7 @@ from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
 from bimapper.synthetic.export.cached import cam2bev_export_folder, ensure_cam2bev_export
 
-__all__ = ["record_path", "run_experiment", "shareable_record"]
+__all__ = ["lock_holder", "record_path", "run_experiment", "run_lock", "shareable_record"]
 
 
 def record_path(results: Path, exp: Experiment, variant: str, seed: int) -> Path:
@@ -133,27 +133,41 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _lock_path(run_dir: Path) -> Path:
+    return run_dir.with_name(run_dir.name + ".lock")
+
+
+def lock_holder(run_dir: Path) -> dict[str, Any] | None:
+    """The live process (pid, host, started) holding ``run_dir``'s lock, or None when none does (no lock,
+    an unreadable one, or one whose process on this host is gone)."""
+    try:
+        holder = json.loads(_lock_path(run_dir).read_text())
+    except (OSError, ValueError):
+        return None
+    pid = holder.get("pid") if isinstance(holder, dict) else None
+    if not isinstance(pid, int):
+        return None
+    return holder if holder.get("host") != socket.gethostname() or _alive(pid) else None
+
+
 @contextmanager
 def run_lock(run_dir: Path) -> Iterator[None]:
     """Hold ``<run_dir>.lock`` while a run trains or scores: a second runner on the same (config, seed),
     from another experiment that shares it or another shell, stops with the holder's pid instead of
     writing the same checkpoints. A lock left by a process that died is taken over."""
-    lock = run_dir.with_name(run_dir.name + ".lock")
+    lock = _lock_path(run_dir)
     lock.parent.mkdir(parents=True, exist_ok=True)
     me = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
     for _ in range(2):
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         except FileExistsError:
-            try:
-                holder = json.loads(lock.read_text())
-            except (OSError, ValueError):
-                holder = {}
-            pid = holder.get("pid")
-            if isinstance(pid, int) and (holder.get("host") != me["host"] or _alive(pid)):
+            holder = lock_holder(run_dir)
+            if holder is not None:
                 raise ConfigError(
-                    f"{run_dir}: in use by process {pid} on {holder.get('host')} since {holder.get('started')} "
-                    f"(lock {lock}); wait for it to finish, or delete the lock if that process is gone"
+                    f"{run_dir}: in use by process {holder['pid']} on {holder.get('host')} since "
+                    f"{holder.get('started')} (lock {lock}); wait for it to finish, or delete the lock if that "
+                    "process is gone"
                 ) from None
             lock.unlink(missing_ok=True)  # its holder died (or the lock is unreadable): take it over
             continue

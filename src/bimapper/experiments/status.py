@@ -8,7 +8,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from bimapper.experiments.runner import record_path, shareable_record
+from bimapper.experiments.runner import lock_holder, record_path, shareable_record
 from bimapper.experiments.spec import Experiment, config_hash
 
 __all__ = ["RunState", "experiment_status", "status_lines"]
@@ -22,10 +22,18 @@ class RunState:
     config_hash: str
     state: str  # "recorded", "stale" (recorded under another definition), "shared" or "to run"
     source: str = ""  # the record a "shared" run would be copied from
+    running: str = ""  # "pid N on HOST since T" while a runner holds the run folder's lock
 
 
-def experiment_status(exps: list[Experiment], results: str | Path = "results") -> list[RunState]:
-    results = Path(results)
+def _running(run_dir: Path) -> str:
+    holder = lock_holder(run_dir)
+    return f"pid {holder['pid']} on {holder.get('host')} since {holder.get('started')}" if holder else ""
+
+
+def experiment_status(
+    exps: list[Experiment], results: str | Path = "results", runs: str | Path = "runs/experiments"
+) -> list[RunState]:
+    results, runs = Path(results), Path(runs)
     rows = []
     for exp in exps:
         for v in exp.variants:
@@ -40,7 +48,8 @@ def experiment_status(exps: list[Experiment], results: str | Path = "results") -
                 if shared is not None:
                     rows.append(RunState(exp.name, v.name, seed, wanted, "shared", str(shared[0])))
                 else:
-                    rows.append(RunState(exp.name, v.name, seed, wanted, "to run"))
+                    busy = _running(runs / f"{wanted}-seed{seed}")
+                    rows.append(RunState(exp.name, v.name, seed, wanted, "to run", running=busy))
     return rows
 
 
@@ -48,10 +57,11 @@ def status_lines(rows: list[RunState]) -> list[str]:
     """One line per (experiment, variant, seed), then the totals."""
     lines = []
     for r in rows:
-        extra = f" from {r.source}" if r.source else ""
-        lines.append(f"{r.experiment}/{r.variant} seed {r.seed}: {r.state}{extra} (config {r.config_hash})")
+        state = f"running now ({r.running})" if r.running else r.state + (f" from {r.source}" if r.source else "")
+        lines.append(f"{r.experiment}/{r.variant} seed {r.seed}: {state} (config {r.config_hash})")
     count = {s: sum(r.state == s for r in rows) for s in ("recorded", "shared", "stale", "to run")}
-    # a training serves every row of its (config, seed); one also needed for a shared row's robustness is counted once
+    # a running training is still to run (counted); a training serves every row of its (config, seed); one
+    # also needed for a shared row's robustness is counted once
     trainings = {(r.config_hash, r.seed) for r in rows if r.state in ("to run", "stale")}
     lines.append(
         f"{len(rows)} (variant, seed): {count['recorded']} recorded, {count['shared']} can be copied from another "

@@ -38,7 +38,8 @@ def run(args: argparse.Namespace) -> int:
     from bimapper.experiments.status import experiment_status, status_lines
 
     if args.action == "status":
-        print("\n".join(status_lines(experiment_status([load_experiment(f) for f in args.file], args.results))))
+        exps = [load_experiment(f) for f in args.file]
+        print("\n".join(status_lines(experiment_status(exps, args.results, args.runs))))
         return 0
     if len(args.file) != 1:
         raise ConfigError(f"experiment {args.action}: one experiment file at a time, got {len(args.file)}")
