@@ -17,6 +17,7 @@ name: calibration-shift
 description: "Table-1 models on held-out rigs (drop from the nominal rig), demo budget."
 base: synthetic-demo
 seeds: [0, 1, 2]
+reference: bimapper
 split: val
 robustness: {suites: [rigs], limit: 40}
 variants:

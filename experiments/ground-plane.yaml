@@ -8,6 +8,7 @@ name: ground-plane
 description: "Paper plane vs ground plane for the LV stream, on held-out rigs, demo budget."
 base: synthetic-demo
 seeds: [0, 1, 2]
+reference: lv_only
 split: val
 robustness: {suites: [rigs], limit: 40}
 variants:

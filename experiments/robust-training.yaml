@@ -7,6 +7,7 @@ name: robust-training
 description: "Rig randomisation and image augmentation against the plain recipe, on held-out rigs, demo budget."
 base: synthetic-demo
 seeds: [0, 1, 2]
+reference: bimapper
 split: val
 robustness: {suites: [rigs], limit: 40}
 variants:

@@ -6,6 +6,7 @@ name: table1
 description: "Paper Table 1 (nuScenes) rows on the synthetic world, demo budget."
 base: synthetic-demo
 seeds: [0, 1, 2]
+reference: bimapper
 split: val
 variants:
   - {name: ipm_cb, config: [models/ipm_cb], paper: {divider: 38.6, ped_crossing: 19.3, boundary: 39.3, miou: 32.4}}

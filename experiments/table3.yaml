@@ -3,6 +3,7 @@
 name: table3
 description: "Paper Table 3: ASL and AML ablation, demo budget."
 base: synthetic-demo
+reference: baseline
 seeds: [0, 1, 2]
 variants:
   - {name: baseline, set: [model.asl.enabled=false, model.aml.mode=off], paper: {divider: 40.1, ped_crossing: 22.2, boundary: 39.7, miou: 34.0}}

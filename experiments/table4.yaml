@@ -2,6 +2,7 @@
 name: table4
 description: "Paper Table 4: LV-teacher, GV-teacher, synchronous and asynchronous mutual learning."
 base: synthetic-demo
+reference: asynchronous
 seeds: [0, 1, 2]
 variants:
   - {name: lv_teacher, set: [model.aml.mode=lv_teacher], paper: {divider: 42.8, ped_crossing: 24.0, boundary: 42.6, miou: 36.5}}

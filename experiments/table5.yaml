@@ -4,6 +4,7 @@
 name: table5
 description: "Paper Table 5: AML start epoch, scaled from 5 / 8 / 12 of 30 to 2 / 3 / 4 of 10."
 base: synthetic-demo
+reference: start2
 seeds: [0, 1, 2]
 variants:
   - {name: start2, set: [model.aml.start_epoch=2], paper: {miou: 37.9}}

@@ -3,6 +3,7 @@
 name: table6
 description: "Paper Table 6: L2 / KL / CE mutual-learning losses, synchronous (S) and asynchronous (A)."
 base: synthetic-demo
+reference: ce_a
 seeds: [0, 1, 2]
 variants:
   - {name: l2_s, set: [model.aml.loss=l2, model.aml.mode=synchronous], paper: {miou: 35.7}}

@@ -2,6 +2,7 @@
 name: table7
 description: "Paper Table 7: concatenation and GV / LV fusion weights."
 base: synthetic-demo
+reference: gv1_lv0.1
 seeds: [0, 1, 2]
 variants:
   - {name: concat, set: [model.fusion.mode=concat], paper: {miou: 35.7}}

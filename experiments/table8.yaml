@@ -8,6 +8,7 @@ name: table8
 description: "Paper Table 8 (Cam2BEV) rows on the synthetic world's Cam2BEV export, demo budget."
 base: cam2bev-demo
 seeds: [0, 1, 2]
+reference: bimapper
 split: val
 variants:
   - {name: ipm_cb, config: [models/ipm_cb], paper: {road: 39.1, vehicle: 33.7, static: 56.1, miou: 43.0}}

@@ -15,6 +15,7 @@ from bimapper.cli import main
 from bimapper.errors import ConfigError
 from bimapper.experiments import load_experiment, report_experiment, run_experiment
 from bimapper.experiments.runner import run_lock
+from bimapper.experiments.spec import config_hash
 
 TINY = """base: tiny-cpu.yaml
 data:
@@ -253,6 +254,30 @@ def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main(["experiment", "report", str(root / "tiny-table.yaml"), "--results", str(root / "results")]) == 0
     assert "wrote" in capsys.readouterr().out
+
+
+def test_report_pairs_each_row_with_the_reference_seed_by_seed(tmp_path):
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    (tmp_path / "paired.yaml").write_text(
+        "base: tiny.yaml\nseeds: [0, 1, 2]\nreference: b\nvariants:\n  - {name: a, set: [model.channels=8]}\n"
+        "  - {name: b}\n"
+    )
+    exp = load_experiment(tmp_path / "paired.yaml")
+    mious = {"a": {0: 0.35, 1: 0.28, 2: 0.50}, "b": {0: 0.30, 1: 0.20}}  # b has no seed 2: two pairs
+    for name, by_seed in mious.items():
+        for seed, miou in by_seed.items():
+            metrics = {"classes": ["background", "divider"], "iou": [0.9, miou], "miou": miou}
+            record = {"seed": seed, "config_hash": config_hash(exp.config(exp.variant(name), seed)), "metrics": metrics}
+            path = tmp_path / "results" / "paired" / name / f"seed{seed}.json"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(record))
+    text = report_experiment(exp, tmp_path / "results")[0].read_text()
+    assert "| variant | n | mIoU | vs b (pairs) | divider IoU |" in text
+    # a - b on seeds 0 and 1: +5.0 and +8.0 points -> 6.5 ± 2.1; a's own mIoU over its three seeds 37.7 ± 11.2
+    assert "| a | 3 | 37.7 ± 11.2 | +6.5 ± 2.1 (2) |" in text and "| b | 2 | 25.0 ± 7.1 | reference |" in text
+    (tmp_path / "bad.yaml").write_text("base: tiny.yaml\nreference: c\nvariants: [{name: a}]\n")
+    with pytest.raises(ConfigError, match=r"bad\.yaml\.reference: expected one of the variants \['a'\], got 'c'"):
+        load_experiment(tmp_path / "bad.yaml")
 
 
 @pytest.mark.parametrize(

@@ -42,6 +42,16 @@ def _stat(values: list[float], scale: float = 100.0, digits: int = 1) -> str:
     return f"{text} ± {statistics.stdev(values) * scale:.{digits}f}"
 
 
+def _paired(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> str:
+    """mIoU of ``rows`` minus ``ref`` on the seeds both have (points, mean ± std) and the number of pairs."""
+    ref_miou = {r["seed"]: r["metrics"]["miou"] for r in ref}
+    diffs = [r["metrics"]["miou"] - ref_miou[r["seed"]] for r in rows if r["seed"] in ref_miou]
+    if not diffs:
+        return "-"
+    text = _stat(diffs)
+    return f"{'' if text.startswith(('-', '0.0')) else '+'}{text} ({len(diffs)})"
+
+
 def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple[Path, Path]:
     """Write ``RESULTS/<experiment>/report.md`` and ``report.png``; returns their paths."""
     results = Path(results)
@@ -52,7 +62,8 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     scored = [i for i, c in enumerate(classes) if c != "background"]
     with_cd = bool(any_record and "cd" in any_record["metrics"])
     has_paper = any(v.paper for v in exp.variants)
-    head = ["variant", "n", "mIoU"] + (["paper mIoU"] if has_paper else [])
+    ref = exp.reference
+    head = ["variant", "n", "mIoU"] + ([f"vs {ref} (pairs)"] if ref else []) + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
     head += [f"mIoU {b}" for b in BANDS] if any_record and f"miou_{BANDS[0]}" in any_record["metrics"] else []
     lines = [
@@ -61,6 +72,13 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         (exp.description + "\n") if exp.description else "",
         f"Base config {', '.join(exp.base)}; evaluated on the `{exp.split}` split; seeds {list(exp.seeds)}. "
         "IoU in %, Chamfer distance in metres; mean ± sample standard deviation over the n seeds recorded.",
+        (
+            f"`vs {ref}`: the row's mIoU minus {ref}'s on the same seed (the same world), mean ± std over the "
+            "seeds both have (their number in brackets): each seed renders other towns, so this paired difference "
+            "is the comparison; the spread of the absolute mIoU also holds how hard each world is."
+        )
+        if ref
+        else None,
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -68,6 +86,8 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     for v in exp.variants:
         recs = [r["metrics"] for r in fresh[v.name]]
         cells = [v.name, str(len(recs)), _stat([m["miou"] for m in recs])]
+        if ref:
+            cells.append("reference" if v.name == ref else _paired(fresh[v.name], fresh[ref]))
         if has_paper:
             cells.append(f"{v.paper['miou']:.1f}" if "miou" in v.paper else "-")
         cells += [_stat([m["iou"][i] for m in recs]) for i in scored]

@@ -12,6 +12,7 @@ seeds, and the paper's figures to print beside ours (docs/experiments.md).
       - name: lss
         config: [models/lss]           # optional: configs layered over the base
     robustness: {suites: [rigs], limit: 40}   # optional: `bimapper robustness` on every finished run
+    reference: baseline                # optional: the report adds each row's paired mIoU difference to it
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from bimapper.errors import ConfigError
 
 __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_experiment"]
 
-_TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness"}
+_TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness", "reference"}
 _ROBUSTNESS_KEYS = {"suites", "limit"}
 _VARIANT_KEYS = {"name", "config", "set", "paper", "description"}
 
@@ -66,6 +67,7 @@ class Experiment:
     path: Path = Path("experiment.yaml")  # the file; configs named relative to its folder resolve there
     description: str = ""
     robustness: RobustnessPlan | None = None
+    reference: str | None = None  # a variant: the report shows each row minus it, seed by seed
 
     @property
     def folder(self) -> Path:
@@ -194,7 +196,10 @@ def load_experiment(path: str | Path) -> Experiment:
         path,
         str(data.get("description", "")),
         _robustness(data.get("robustness"), f"{path}.robustness"),
+        data.get("reference"),
     )
+    if exp.reference is not None and exp.reference not in names:
+        raise ConfigError(f"{path}.reference: expected one of the variants {names}, got {exp.reference!r}")
     for v in exp.variants:  # every variant must resolve before anything runs
         exp.config(v, exp.seeds[0])
     return exp
