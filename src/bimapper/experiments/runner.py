@@ -38,11 +38,16 @@ from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
 from bimapper.synthetic.export.cached import cam2bev_export_folder, ensure_cam2bev_export
 
-__all__ = ["lock_holder", "record_path", "run_experiment", "run_lock", "shareable_record"]
+__all__ = ["lock_holder", "record_path", "run_experiment", "run_folder", "run_lock", "shareable_record"]
 
 
 def record_path(results: Path, exp: Experiment, variant: str, seed: int) -> Path:
     return results / exp.name / variant / f"seed{seed}.json"
+
+
+def run_folder(runs: Path, wanted: str, seed: int) -> Path:
+    """The run folder of (config hash, seed); its lock sits beside it."""
+    return runs / f"{wanted}-seed{seed}"
 
 
 def _git_commit() -> tuple[str | None, bool | None]:
@@ -261,7 +266,7 @@ def _run_one(
     echo: Callable[[str], None],
 ) -> dict[str, Any]:
     cfg = _with_caches(cfg, runs)  # wanted: the hash of the variant's own config, before the caches
-    run_dir = runs / f"{wanted}-seed{seed}"
+    run_dir = run_folder(runs, wanted, seed)
     start = time.perf_counter()
     commit, dirty = _git_commit()  # the code that runs: a checkout may move on during a long run
     epochs = _trained_epochs(run_dir, with_absolute_paths(cfg))  # before rendering: a wrong folder fails fast
@@ -326,7 +331,7 @@ def run_experiment(
         left = len(jobs) - i + 1
         eta = f", about {statistics.median(times) * left / 60:.0f} min left" if times else ""
         echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: running (config {wanted}{eta})")
-        with run_lock(runs / f"{wanted}-seed{seed}"):
+        with run_lock(run_folder(runs, wanted, seed)):
             record = _run_one(exp, variant, seed, cfg, wanted, runs, workers, echo)
         _write_json(path, record)
         records.append(record)

@@ -8,7 +8,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from bimapper.experiments.runner import lock_holder, record_path, shareable_record
+from bimapper.experiments.runner import lock_holder, record_path, run_folder, shareable_record
 from bimapper.experiments.spec import Experiment, config_hash
 
 __all__ = ["RunState", "experiment_status", "status_lines"]
@@ -48,7 +48,7 @@ def experiment_status(
                 if shared is not None:
                     rows.append(RunState(exp.name, v.name, seed, wanted, "shared", str(shared[0])))
                 else:
-                    busy = _running(runs / f"{wanted}-seed{seed}")
+                    busy = _running(run_folder(runs, wanted, seed))
                     rows.append(RunState(exp.name, v.name, seed, wanted, "to run", running=busy))
     return rows
 
