@@ -14,7 +14,7 @@ import pytest
 from bimapper.cli import main
 from bimapper.errors import ConfigError
 from bimapper.experiments import load_experiment, report_experiment, run_experiment
-from bimapper.experiments.runner import run_lock
+from bimapper.experiments.runner import _git_commit, run_lock
 from bimapper.experiments.spec import config_hash
 
 TINY = """base: tiny-cpu.yaml
@@ -118,6 +118,27 @@ def test_a_run_in_use_by_a_live_process_is_refused_and_a_dead_holders_lock_is_ta
     finally:
         lock.unlink(missing_ok=True)
         record.write_text(saved)
+
+
+def test_a_record_calls_the_code_dirty_for_source_edits_not_for_records_or_docs(tmp_path):
+    def git(*args: str) -> None:
+        subprocess.run(
+            ["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path, check=True, capture_output=True
+        )
+
+    for name in ("src/model.py", "results/t/v/seed0.json", "docs/RESULTS.md"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("0\n")
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-qm", "start")
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=tmp_path, capture_output=True, text=True).stdout.strip()
+    (tmp_path / "results/t/v/seed0.json").unlink()  # a record moved aside while the next run trains
+    (tmp_path / "docs/RESULTS.md").write_text("1\n")
+    assert _git_commit(tmp_path / "src") == (head, False)
+    (tmp_path / "src/model.py").write_text("1\n")
+    assert _git_commit(tmp_path / "src") == (head, True)
+    assert _git_commit(tmp_path / "absent") == (None, None)
 
 
 @pytest.mark.slow

@@ -50,15 +50,23 @@ def run_folder(runs: Path, wanted: str, seed: int) -> Path:
     return runs / f"{wanted}-seed{seed}"
 
 
-def _git_commit() -> tuple[str | None, bool | None]:
-    """(commit, dirty) of the checkout this package runs from, or (None, None) outside a git checkout."""
-    here = Path(__file__).resolve().parent
+# Result records and documentation do not change what a run computes: edits to them (a session
+# committing records while the next run trains) do not make the code dirty.
+_NOT_CODE = (":(top,exclude)results", ":(top,exclude)docs")
+
+
+def _git_commit(here: Path | None = None) -> tuple[str | None, bool | None]:
+    """(commit, dirty) of the checkout ``here`` (default: the one this package runs from), or
+    (None, None) outside a git checkout; dirty: uncommitted changes to tracked files outside
+    ``results/`` and ``docs/``."""
+    here = here or Path(__file__).resolve().parent
 
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, check=True).stdout.strip()
 
     try:
-        commit, status = git("rev-parse", "HEAD"), git("status", "--porcelain", "--untracked-files=no")
+        commit = git("rev-parse", "HEAD")
+        status = git("status", "--porcelain", "--untracked-files=no", "--", ":/", *_NOT_CODE)
     except (OSError, subprocess.CalledProcessError):
         return None, None
     return commit, bool(status)
