@@ -16,6 +16,7 @@ from bimapper.errors import ConfigError
 from bimapper.experiments import load_experiment, report_experiment, run_experiment
 from bimapper.experiments.runner import _git_commit, run_lock
 from bimapper.experiments.spec import config_hash
+from bimapper.machine import cpu_model
 
 TINY = """base: tiny-cpu.yaml
 data:
@@ -54,6 +55,7 @@ def test_every_variant_and_seed_leaves_a_record(ran):
     record = json.loads((root / "results" / "tiny-table" / "gv" / "seed1.json").read_text())
     assert record["metrics"]["model"] == "gv_only" and record["metrics"]["split"] == "val"
     assert len(record["config_hash"]) == 16 and record["wall_time_s"] > 0 and record["bimapper"]
+    assert record["machine"]["cpu"] == cpu_model() and record["machine"]["threads"] >= 1 and record["machine"]["torch"]
     assert record["command"] == f"bimapper experiment run {root / 'tiny-table.yaml'} --only gv --seeds 1"
     assert lines[0].startswith("[1/4] tiny-table/bimapper seed 0: running (config ")
     assert "about" in lines[-2] and "min left" in lines[-2]  # the last run's ETA from the finished ones

@@ -3,12 +3,12 @@ returns its report text and its figures (what ``--json`` writes)."""
 
 from __future__ import annotations
 
-import platform
 from dataclasses import dataclass
 
 import torch
 
 from bimapper.config import Config, with_overrides
+from bimapper.machine import cpu_model
 
 __all__ = ["BenchOptions", "run_benchmark", "BENCHMARKS"]
 
@@ -42,7 +42,7 @@ def _model(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     cfg = with_overrides(cfg, ["model.encoder.pretrained=false"])  # sizes and timings do not depend on weights
     report = model_report(cfg)
     lines = [
-        f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {platform.processor() or 'cpu'}, "
+        f"config '{cfg.name}', model '{cfg.model.name}', torch {torch.__version__}, {cpu_model()}, "
         f"{opt.threads} threads, device {opt.device}",
         f"{'module':<28}{'parameters':>14}{'GMAC/sample':>14}",
     ]

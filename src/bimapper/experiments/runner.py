@@ -34,6 +34,7 @@ from bimapper.engine.prepare import prepare_ground_truth
 from bimapper.engine.train import train
 from bimapper.errors import ConfigError
 from bimapper.experiments.spec import Experiment, RobustnessPlan, Variant, config_hash
+from bimapper.machine import describe_machine
 from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
 from bimapper.synthetic.export.cached import cam2bev_export_folder, ensure_cam2bev_export
@@ -295,6 +296,7 @@ def _run_one(
         "bimapper": __version__,
         "git_commit": commit,
         "git_dirty": dirty,
+        "machine": describe_machine(),
         "wall_time_s": round(time.perf_counter() - start, 1),
         "train_time_s": round(trained - start, 1),
         "command": f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}",
