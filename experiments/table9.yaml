@@ -6,6 +6,6 @@ base: synthetic-demo
 seeds: [0, 1, 2]
 variants:
   - {name: lss, config: [models/lss], paper: {miou: 30.8}}
-  - {name: lss_lv, config: [models/lss-lv], paper: {miou: 37.4}}
+  - {name: lss_lv, config: [models/lss-lv], paper: {miou: 37.4}, reference: lss}
   - {name: hdmapnet, config: [models/hdmapnet], paper: {miou: 32.9}}
-  - {name: hdmapnet_lv, config: [models/hdmapnet-lv], paper: {miou: 36.9}}
+  - {name: hdmapnet_lv, config: [models/hdmapnet-lv], paper: {miou: 36.9}, reference: hdmapnet}

@@ -303,6 +303,33 @@ def test_report_pairs_each_row_with_the_reference_seed_by_seed(tmp_path):
         load_experiment(tmp_path / "bad.yaml")
 
 
+def test_a_variants_own_reference_pairs_it_with_that_row(tmp_path):
+    """Table 9's shape: each "+ LV" row against its own base model, not one reference for all."""
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    (tmp_path / "t9.yaml").write_text(
+        "base: tiny.yaml\nseeds: [0, 1]\nvariants:\n  - {name: a}\n"
+        "  - {name: a_lv, set: [model.channels=8], reference: a}\n"
+        "  - {name: b, set: [model.channels=12]}\n  - {name: b_lv, set: [model.channels=6], reference: b}\n"
+    )
+    exp = load_experiment(tmp_path / "t9.yaml")
+    mious = {"a": {0: 0.20, 1: 0.30}, "a_lv": {0: 0.26, 1: 0.40}, "b": {0: 0.25, 1: 0.22}, "b_lv": {0: 0.24}}
+    for name, by_seed in mious.items():
+        for seed, miou in by_seed.items():
+            metrics = {"classes": ["background", "divider"], "iou": [0.9, miou], "miou": miou}
+            record = {"seed": seed, "config_hash": config_hash(exp.config(exp.variant(name), seed)), "metrics": metrics}
+            path = tmp_path / "results" / "t9" / name / f"seed{seed}.json"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(record))
+    text = report_experiment(exp, tmp_path / "results")[0].read_text()
+    assert "| variant | n | mIoU | vs reference (pairs) | divider IoU |" in text
+    # a_lv - a: +6.0 and +10.0 points -> +8.0 ± 2.8; b_lv - b on seed 0 only: -1.0
+    assert "| a | 2 | 25.0 ± 7.1 | reference |" in text and "| a_lv | 2 | 33.0 ± 9.9 | +8.0 ± 2.8 (2) vs a |" in text
+    assert "| b_lv | 1 | 24.0 | -1.0 (1) vs b |" in text and "| b | 2 | 23.5 ± 2.1 | reference |" in text
+    (tmp_path / "bad.yaml").write_text("base: tiny.yaml\nvariants: [{name: a}, {name: c, reference: c}]\n")
+    with pytest.raises(ConfigError, match=r"variants\[1\]\.reference \(c\): expected one of \['a'\], got 'c'"):
+        load_experiment(tmp_path / "bad.yaml")
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [

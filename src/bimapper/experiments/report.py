@@ -63,7 +63,10 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     with_cd = bool(any_record and "cd" in any_record["metrics"])
     has_paper = any(v.paper for v in exp.variants)
     ref = exp.reference
-    head = ["variant", "n", "mIoU"] + ([f"vs {ref} (pairs)"] if ref else []) + (["paper mIoU"] if has_paper else [])
+    refs = {v.name: exp.reference_of(v) for v in exp.variants}
+    own = any(v.reference for v in exp.variants)  # rows paired with different variants: name each row's
+    paired = ["vs reference (pairs)" if own else f"vs {ref} (pairs)"] if ref or own else []
+    head = ["variant", "n", "mIoU"] + paired + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
     head += [f"mIoU {b}" for b in BANDS] if any_record and f"miou_{BANDS[0]}" in any_record["metrics"] else []
     lines = [
@@ -77,7 +80,14 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
             "seeds both have (their number in brackets): each seed renders other towns, so this paired difference "
             "is the comparison; the spread of the absolute mIoU also holds how hard each world is."
         )
-        if ref
+        if ref and not own
+        else None,
+        (
+            "`vs reference`: the row's mIoU minus that of the variant named after it (its reference) on the same "
+            "seed (the same world), mean ± std over the seeds both have (their number in brackets): each seed "
+            "renders other towns, so this paired difference is the comparison."
+        )
+        if own
         else None,
         "",
         "| " + " | ".join(head) + " |",
@@ -86,8 +96,13 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     for v in exp.variants:
         recs = [r["metrics"] for r in fresh[v.name]]
         cells = [v.name, str(len(recs)), _stat([m["miou"] for m in recs])]
-        if ref:
-            cells.append("reference" if v.name == ref else _paired(fresh[v.name], fresh[ref]))
+        if paired:
+            r = refs[v.name]
+            if r is None:
+                cells.append("reference" if v.name in refs.values() else "-")
+            else:
+                cell = _paired(fresh[v.name], fresh[r])
+                cells.append(f"{cell} vs {r}" if own and cell != "-" else cell)
         if has_paper:
             cells.append(f"{v.paper['miou']:.1f}" if "miou" in v.paper else "-")
         cells += [_stat([m["iou"][i] for m in recs]) for i in scored]

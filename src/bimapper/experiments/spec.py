@@ -13,6 +13,7 @@ seeds, and the paper's figures to print beside ours (docs/experiments.md).
         config: [models/lss]           # optional: configs layered over the base
     robustness: {suites: [rigs], limit: 40}   # optional: `bimapper robustness` on every finished run
     reference: baseline                # optional: the report adds each row's paired mIoU difference to it
+                                       # (a variant's own `reference: lss` pairs that row with another one)
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_exper
 
 _TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness", "reference"}
 _ROBUSTNESS_KEYS = {"suites", "limit"}
-_VARIANT_KEYS = {"name", "config", "set", "paper", "description"}
+_VARIANT_KEYS = {"name", "config", "set", "paper", "description", "reference"}
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ class Variant:
     overrides: tuple[str, ...] = ()
     paper: dict[str, float] = field(default_factory=dict)
     description: str = ""
+    reference: str | None = None  # another variant this row is paired with (default: the experiment's)
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,11 @@ class Experiment:
     @property
     def folder(self) -> Path:
         return self.path.parent
+
+    def reference_of(self, variant: Variant) -> str | None:
+        """The variant ``variant``'s row is paired with in the report (``None``: none, or itself)."""
+        ref = variant.reference or self.reference
+        return None if ref == variant.name else ref
 
     def variant(self, name: str) -> Variant:
         for v in self.variants:
@@ -182,6 +189,7 @@ def load_experiment(path: str | Path) -> Experiment:
                 _strings(v.get("set", []), f"{where}.set"),
                 {k: float(x) for k, x in paper.items()},
                 str(v.get("description", "")),
+                v.get("reference"),
             )
         )
     names = [v.name for v in variants]
@@ -200,6 +208,11 @@ def load_experiment(path: str | Path) -> Experiment:
     )
     if exp.reference is not None and exp.reference not in names:
         raise ConfigError(f"{path}.reference: expected one of the variants {names}, got {exp.reference!r}")
+    for i, v in enumerate(exp.variants):
+        if v.reference is not None and (v.reference not in names or v.reference == v.name):
+            others = [n for n in names if n != v.name]
+            where = f"{path}.variants[{i}].reference ({v.name})"
+            raise ConfigError(f"{where}: expected one of {others}, got {v.reference!r}")
     for v in exp.variants:  # every variant must resolve before anything runs
         exp.config(v, exp.seeds[0])
     return exp
