@@ -279,6 +279,17 @@ def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
     assert "wrote" in capsys.readouterr().out
 
 
+def _write_records(exp, results, mious):
+    """Hand-made records: ``mious[variant][seed]`` as the mIoU (one scored class), the variant's real hash."""
+    for name, by_seed in mious.items():
+        for seed, miou in by_seed.items():
+            metrics = {"classes": ["background", "divider"], "iou": [0.9, miou], "miou": miou}
+            record = {"seed": seed, "config_hash": config_hash(exp.config(exp.variant(name), seed)), "metrics": metrics}
+            path = results / exp.name / name / f"seed{seed}.json"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(record))
+
+
 def test_report_pairs_each_row_with_the_reference_seed_by_seed(tmp_path):
     (tmp_path / "tiny.yaml").write_text(TINY)
     (tmp_path / "paired.yaml").write_text(
@@ -287,13 +298,7 @@ def test_report_pairs_each_row_with_the_reference_seed_by_seed(tmp_path):
     )
     exp = load_experiment(tmp_path / "paired.yaml")
     mious = {"a": {0: 0.35, 1: 0.28, 2: 0.50}, "b": {0: 0.30, 1: 0.20}}  # b has no seed 2: two pairs
-    for name, by_seed in mious.items():
-        for seed, miou in by_seed.items():
-            metrics = {"classes": ["background", "divider"], "iou": [0.9, miou], "miou": miou}
-            record = {"seed": seed, "config_hash": config_hash(exp.config(exp.variant(name), seed)), "metrics": metrics}
-            path = tmp_path / "results" / "paired" / name / f"seed{seed}.json"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(record))
+    _write_records(exp, tmp_path / "results", mious)
     text = report_experiment(exp, tmp_path / "results")[0].read_text()
     assert "| variant | n | mIoU | vs b (pairs) | divider IoU |" in text
     # a - b on seeds 0 and 1: +5.0 and +8.0 points -> 6.5 ± 2.1; a's own mIoU over its three seeds 37.7 ± 11.2
@@ -313,13 +318,7 @@ def test_a_variants_own_reference_pairs_it_with_that_row(tmp_path):
     )
     exp = load_experiment(tmp_path / "t9.yaml")
     mious = {"a": {0: 0.20, 1: 0.30}, "a_lv": {0: 0.26, 1: 0.40}, "b": {0: 0.25, 1: 0.22}, "b_lv": {0: 0.24}}
-    for name, by_seed in mious.items():
-        for seed, miou in by_seed.items():
-            metrics = {"classes": ["background", "divider"], "iou": [0.9, miou], "miou": miou}
-            record = {"seed": seed, "config_hash": config_hash(exp.config(exp.variant(name), seed)), "metrics": metrics}
-            path = tmp_path / "results" / "t9" / name / f"seed{seed}.json"
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(record))
+    _write_records(exp, tmp_path / "results", mious)
     text = report_experiment(exp, tmp_path / "results")[0].read_text()
     assert "| variant | n | mIoU | vs reference (pairs) | divider IoU |" in text
     # a_lv - a: +6.0 and +10.0 points -> +8.0 ± 2.8; b_lv - b on seed 0 only: -1.0
