@@ -66,6 +66,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     refs = {v.name: exp.reference_of(v) for v in exp.variants}
     own = any(v.reference for v in exp.variants)  # rows paired with different variants: name each row's
     paired = ["vs reference (pairs)" if own else f"vs {ref} (pairs)"] if ref or own else []
+    whose = "that of the variant named after it (its reference)" if own else f"{ref}'s"
     head = ["variant", "n", "mIoU"] + paired + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
     head += [f"mIoU {b}" for b in BANDS] if any_record and f"miou_{BANDS[0]}" in any_record["metrics"] else []
@@ -76,18 +77,12 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         f"Base config {', '.join(exp.base)}; evaluated on the `{exp.split}` split; seeds {list(exp.seeds)}. "
         "IoU in %, Chamfer distance in metres; mean ± sample standard deviation over the n seeds recorded.",
         (
-            f"`vs {ref}`: the row's mIoU minus {ref}'s on the same seed (the same world), mean ± std over the "
-            "seeds both have (their number in brackets): each seed renders other towns, so this paired difference "
-            "is the comparison; the spread of the absolute mIoU also holds how hard each world is."
+            f"`{paired[0].removesuffix(' (pairs)')}`: the row's mIoU minus {whose} on the same "
+            "seed (the same world), mean ± std over the seeds both have (their number in brackets): each seed renders "
+            "other towns, so this paired difference is the comparison; the spread of the absolute mIoU also holds how "
+            "hard each world is."
         )
-        if ref and not own
-        else None,
-        (
-            "`vs reference`: the row's mIoU minus that of the variant named after it (its reference) on the same "
-            "seed (the same world), mean ± std over the seeds both have (their number in brackets): each seed "
-            "renders other towns, so this paired difference is the comparison."
-        )
-        if own
+        if paired
         else None,
         "",
         "| " + " | ".join(head) + " |",
