@@ -11,7 +11,7 @@ import torch
 from bimapper.cli import main
 from bimapper.config import load_config
 from bimapper.data.batch import collate
-from bimapper.engine.balance import fusion_balance, stream_balance, stream_dropped
+from bimapper.engine.balance import fusion_balance, spread_indices, stream_balance, stream_dropped
 from bimapper.engine.data import make_dataset
 from bimapper.engine.evaluate import evaluate
 from bimapper.engine.predict import Predictor
@@ -44,23 +44,31 @@ def test_stream_balance_against_hand_computed_numbers():
         stream_balance([empty], 1.0, 0.1)
 
 
+def test_samples_are_spread_over_the_split():
+    assert spread_indices(80, 3) == [0, 40, 79]
+    assert spread_indices(80, 1) == [0]
+    assert spread_indices(5, 10) == spread_indices(5, None) == [0, 1, 2, 3, 4]
+    assert len(spread_indices(80, 16)) == 16
+
+
 def test_fusion_balance_cli_on_a_trained_checkpoint(trained_run, tiny_overrides, tmp_path, capsys):
     ckpt = trained_run / "checkpoints" / "last.ckpt"
     out = tmp_path / "balance.json"
-    assert main(["fusion-balance", "--checkpoint", str(ckpt), "--samples", "2", "--out", str(out)]) == 0
+    assert main(["fusion-balance", "--checkpoint", str(ckpt), "--out", str(out)]) == 0  # the whole split
     printed = capsys.readouterr().out
     assert printed.count(f"| {ckpt} | mlp | sum |") == 1
     (row,) = json.loads(out.read_text())
     predictor = Predictor.from_checkpoint(ckpt)
     fusion = predictor.cfg.model.fusion
     ds = make_dataset(predictor.cfg, "val")
+    assert row["samples"] == len(ds) == 2
     direct = stream_balance([predictor.forward(collate([ds[0], ds[1]]))], fusion.gv_weight, fusion.lv_weight)
     assert (row["gv_weight"], row["lv_weight"]) == (fusion.gv_weight, fusion.lv_weight)
     for key in ("gv_rms", "lv_rms", "weighted_ratio", "cosine", "cells"):
         assert row[key] == pytest.approx(direct[key], rel=1e-5), key
     assert row["gv_rms"] > 0 and row["lv_rms"] > 0
-    # the as-trained mIoU is the evaluation protocol's on the same two samples
-    assert row["miou"] == pytest.approx(evaluate(predictor, predictor.cfg, "val", limit=2)["miou"], abs=1e-6)
+    # the as-trained mIoU is the evaluation protocol's on the split
+    assert row["miou"] == pytest.approx(evaluate(predictor, predictor.cfg, "val")["miou"], abs=1e-6)
     assert 0 <= row["miou_without_gv"] <= 1 and 0 <= row["miou_without_lv"] <= 1
 
 
@@ -86,7 +94,7 @@ def test_a_dropped_stream_is_its_fusion_weight_set_to_zero(trained_run, tiny_ove
 
 def test_fusion_balance_refuses_a_one_stream_model_and_bad_options(trained_run, tiny_overrides, capsys):
     ckpt = trained_run / "checkpoints" / "last.ckpt"
-    assert main(["fusion-balance", "--checkpoint", str(ckpt), "--samples", "0"]) == 2
+    assert main(["fusion-balance", "--checkpoint", str(ckpt), "--samples", "-1"]) == 2
     assert "--samples" in capsys.readouterr().err
     rig = Predictor.from_checkpoint(ckpt).rig
     cfg = load_config("tiny-cpu", tiny_overrides + ["model.name=gv_only", "model.aml.mode=off"])

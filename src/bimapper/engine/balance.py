@@ -25,7 +25,7 @@ from bimapper.engine.predict import Predictor
 from bimapper.errors import ConfigError
 from bimapper.metrics import BEVMetrics
 
-__all__ = ["fusion_balance", "stream_balance", "stream_dropped"]
+__all__ = ["fusion_balance", "spread_indices", "stream_balance", "stream_dropped"]
 
 
 def stream_balance(outputs: Iterable[dict[str, torch.Tensor]], gv_weight: float, lv_weight: float) -> dict[str, float]:
@@ -54,6 +54,13 @@ def stream_balance(outputs: Iterable[dict[str, torch.Tensor]], gv_weight: float,
     return {"gv_rms": gv_rms, "lv_rms": lv_rms, "weighted_ratio": ratio, "cosine": cos_sum / cells, "cells": cells}
 
 
+def spread_indices(total: int, n: int | None) -> list[int]:
+    """``n`` indices spread evenly over ``range(total)``, first and last included (None or n >= total: all)."""
+    if n is None or n >= total:
+        return list(range(total))
+    return sorted({round(k * (total - 1) / max(n - 1, 1)) for k in range(n)})
+
+
 @contextmanager
 def stream_dropped(model: torch.nn.Module, stream: str | None) -> Iterator[None]:
     """Within the block, ``model``'s ``stream`` (``gv`` or ``lv``; None: neither) feeds zeros to the fusion.
@@ -77,14 +84,15 @@ def stream_dropped(model: torch.nn.Module, stream: str | None) -> Iterator[None]
 
 
 def fusion_balance(
-    predictor: Predictor, cfg: Config | None = None, split: str = "val", samples: int = 16, batch_size: int = 4
+    predictor: Predictor, cfg: Config | None = None, split: str = "val", samples: int | None = None, batch_size: int = 4
 ) -> dict[str, Any]:
-    """:func:`stream_balance` of ``predictor``'s model over the first ``samples`` of ``split``, and the
-    model's mIoU on them as trained (``miou``) and with each stream's features zeroed at the fusion
-    input (``miou_without_gv``, ``miou_without_lv``; IoU by the class set's protocol, no Chamfer).
+    """:func:`stream_balance` of ``predictor``'s model on ``split``, and the model's mIoU there as trained
+    (``miou``) and with each stream's features zeroed at the fusion input (``miou_without_gv``,
+    ``miou_without_lv``; IoU by the class set's protocol, no Chamfer).
 
-    ``cfg`` (default the predictor's own) names the dataset. A concatenating fusion is measured with
-    weights 1 / 1 (the merge convolution then weighs the streams, which the RMS does not see)."""
+    ``samples``: that many samples spread evenly over the split (None: all of it). ``cfg`` (default the
+    predictor's own) names the dataset. A concatenating fusion is measured with weights 1 / 1 (the
+    merge convolution then weighs the streams, which the RMS does not see)."""
     cfg = cfg or predictor.cfg
     m = cfg.model
     if tuple(getattr(predictor.model, "streams", ())) != ("gv", "lv"):
@@ -92,11 +100,20 @@ def fusion_balance(
     concat = m.fusion.mode == "concat"
     gv_w, lv_w = (1.0, 1.0) if concat else (m.fusion.gv_weight, m.fusion.lv_weight)
     ds = make_dataset(cfg, split)
-    picked = [ds[i] for i in range(min(samples, len(ds)))]
+    picked = [ds[i] for i in spread_indices(len(ds), samples)]
     batches = [collate(picked[i : i + batch_size]) for i in range(0, len(picked), batch_size)]
-    result = stream_balance((predictor.forward(b) for b in batches), gv_w, lv_w)
     classes, grid = get_class_set(cfg.data.classes), cfg.grid.build()
-    for key, stream in (("miou", None), ("miou_without_gv", "gv"), ("miou_without_lv", "lv")):
+    trained = BEVMetrics(classes, grid, chamfer=False)
+
+    def outputs() -> Iterator[dict[str, torch.Tensor]]:
+        for batch in batches:
+            out = predictor.forward(batch)
+            trained.update(out["bev_logits"].cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
+            yield out
+
+    result = stream_balance(outputs(), gv_w, lv_w)
+    result["miou"] = float(trained.compute()["miou"])
+    for key, stream in (("miou_without_gv", "gv"), ("miou_without_lv", "lv")):
         with stream_dropped(predictor.model, stream):
             result[key] = float(accumulate(predictor, batches, BEVMetrics(classes, grid, chamfer=False))["miou"])
     return {

@@ -12,7 +12,9 @@ from bimapper.cli.registry import command
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, nargs="+", help="one or more two-stream checkpoints")
     parser.add_argument("--split", default="val", help="split to read (default val: held-out towns)")
-    parser.add_argument("--samples", type=int, default=16, help="samples per checkpoint (default 16)")
+    parser.add_argument(
+        "--samples", type=int, default=0, help="samples per checkpoint, spread over the split (default 0: all)"
+    )
     parser.add_argument("--batch-size", type=int, default=4)
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--out", help="also write the rows as JSON here")
@@ -33,8 +35,8 @@ def run(args: argparse.Namespace) -> int:
     from bimapper.engine.predict import Predictor
     from bimapper.errors import ConfigError
 
-    if args.samples < 1 or args.batch_size < 1:
-        raise ConfigError(f"--samples and --batch-size must be >= 1, got {args.samples} / {args.batch_size}")
+    if args.samples < 0 or args.batch_size < 1:
+        raise ConfigError(f"--samples must be >= 0 and --batch-size >= 1, got {args.samples} / {args.batch_size}")
     rows = []
     print(
         "| checkpoint | GV | fusion | GV w | LV w | GV RMS | LV RMS | weighted GV/LV | cosine "
@@ -44,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     for path in args.checkpoint:
         predictor = Predictor.from_checkpoint(path, args.device)
         r = fusion_balance(
-            predictor, with_overrides(predictor.cfg, args.overrides), args.split, args.samples, args.batch_size
+            predictor, with_overrides(predictor.cfg, args.overrides), args.split, args.samples or None, args.batch_size
         )
         rows.append({"checkpoint": str(path), **r})
         print(
