@@ -1,9 +1,10 @@
 """The library API under the CLI: training (Lightning task, data module, trainer), evaluation,
-inference, ground-truth preparation, the demo, and the dataset registry.
+inference, ground-truth preparation, the demo, the fusion-balance diagnostic, and the dataset registry.
 
-    from bimapper.engine import Predictor, evaluate, prepare_ground_truth, render_split, run_demo, train
+    from bimapper.engine import Predictor, evaluate, fusion_balance, prepare_ground_truth, render_split, run_demo, train
 """
 
+from bimapper.engine.balance import fusion_balance
 from bimapper.engine.data import BiMapperData, make_dataset
 from bimapper.engine.datasets import DATASETS, DatasetSpec, open_dataset
 from bimapper.engine.demo import run_demo
@@ -23,6 +24,7 @@ __all__ = [
     "Predictor",
     "evaluate",
     "evaluate_checkpoint",
+    "fusion_balance",
     "make_dataset",
     "make_trainer",
     "open_dataset",

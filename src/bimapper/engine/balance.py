@@ -62,14 +62,11 @@ def spread_indices(total: int, n: int | None) -> list[int]:
 
 
 @contextmanager
-def stream_dropped(model: torch.nn.Module, stream: str | None) -> Iterator[None]:
-    """Within the block, ``model``'s ``stream`` (``gv`` or ``lv``; None: neither) feeds zeros to the fusion.
+def stream_dropped(model: torch.nn.Module, stream: str) -> Iterator[None]:
+    """Within the block, ``model``'s ``stream`` (``gv`` or ``lv``) feeds zeros to the fusion.
 
     A forward hook replaces the stream's ego features (``gv_bev`` / ``lv_bev``) by zeros of their shape;
     with a weighted sum this is that stream's weight set to 0."""
-    if stream is None:
-        yield
-        return
 
     def zero(module: torch.nn.Module, args: tuple, output: Any) -> Any:
         if isinstance(output, dict):
