@@ -51,7 +51,7 @@ def test_samples_are_spread_over_the_split():
     assert len(spread_indices(80, 16)) == 16
 
 
-def test_fusion_balance_cli_on_a_trained_checkpoint(trained_run, tiny_overrides, tmp_path, capsys):
+def test_fusion_balance_cli_on_a_trained_checkpoint(trained_run, tmp_path, capsys):
     ckpt = trained_run / "checkpoints" / "last.ckpt"
     out = tmp_path / "balance.json"
     assert main(["fusion-balance", "--checkpoint", str(ckpt), "--out", str(out)]) == 0  # the whole split
@@ -72,7 +72,7 @@ def test_fusion_balance_cli_on_a_trained_checkpoint(trained_run, tiny_overrides,
     assert 0 <= row["miou_without_gv"] <= 1 and 0 <= row["miou_without_lv"] <= 1
 
 
-def test_a_dropped_stream_is_its_fusion_weight_set_to_zero(trained_run, tiny_overrides):
+def test_a_dropped_stream_is_its_fusion_weight_set_to_zero(trained_run):
     predictor = Predictor.from_checkpoint(trained_run / "checkpoints" / "last.ckpt")
     model, fusion = predictor.model, predictor.model.fusion
     batch = collate([make_dataset(predictor.cfg, "val")[0]])

@@ -65,7 +65,8 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     ref = exp.reference
     refs = {v.name: exp.reference_of(v) for v in exp.variants}
     own = any(v.reference for v in exp.variants)  # rows paired with different variants: name each row's
-    paired = ["vs reference (pairs)" if own else f"vs {ref} (pairs)"] if ref or own else []
+    label = "vs reference" if own else f"vs {ref}"
+    paired = [f"{label} (pairs)"] if ref or own else []
     whose = "that of the variant named after it (its reference)" if own else f"{ref}'s"
     head = ["variant", "n", "mIoU"] + paired + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
@@ -77,7 +78,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         f"Base config {', '.join(exp.base)}; evaluated on the `{exp.split}` split; seeds {list(exp.seeds)}. "
         "IoU in %, Chamfer distance in metres; mean ± sample standard deviation over the n seeds recorded.",
         (
-            f"`{paired[0].removesuffix(' (pairs)')}`: the row's mIoU minus {whose} on the same "
+            f"`{label}`: the row's mIoU minus {whose} on the same "
             "seed (the same world), mean ± std over the seeds both have (their number in brackets): each seed renders "
             "other towns, so this paired difference is the comparison; the spread of the absolute mIoU also holds how "
             "hard each world is."
