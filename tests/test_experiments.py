@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from bimapper.cli import main
+from bimapper.engine.run_folder import RunFolderError
 from bimapper.errors import ConfigError
 from bimapper.experiments import load_experiment, report_experiment, run_experiment
 from bimapper.experiments.runner import _git_commit, run_lock
@@ -105,7 +106,7 @@ def test_a_run_in_use_by_a_live_process_is_refused_and_a_dead_holders_lock_is_ta
     before = sorted(p.name for p in (run_dir / "checkpoints").iterdir())
     try:
         held = rf"{run_dir}: in use by process {os.getpid()} on {host} since 2026-12-17"
-        with pytest.raises(ConfigError, match=held):
+        with pytest.raises(RunFolderError, match=held):
             run_experiment(exp, root / "results", root / "runs", only=("gv",), seeds=(0,), echo=lambda _: None)
         assert not record.exists() and sorted(p.name for p in (run_dir / "checkpoints").iterdir()) == before
         dead = subprocess.Popen([sys.executable, "-c", "pass"])
@@ -113,7 +114,7 @@ def test_a_run_in_use_by_a_live_process_is_refused_and_a_dead_holders_lock_is_ta
         lock.write_text(json.dumps({"pid": dead.pid, "host": host, "started": "2026-12-17 09:00:00"}))
         with run_lock(run_dir):  # the dead holder's lock is taken over and ours removed afterwards
             assert json.loads(lock.read_text())["pid"] == os.getpid()
-            with pytest.raises(ConfigError, match="in use by process"):
+            with pytest.raises(RunFolderError, match="in use by process"):
                 with run_lock(run_dir):
                     pass
         assert not lock.exists()
@@ -280,10 +281,12 @@ def test_report_has_mean_std_n_and_the_paper_column(ran, capsys):
 
 
 def _write_records(exp, results, mious):
-    """Hand-made records: ``mious[variant][seed]`` as the mIoU (one scored class), the variant's real hash."""
+    """Hand-made records: ``mious[variant][seed]`` as every scored class's IoU (so the mIoU), the variant's
+    real hash."""
     for name, by_seed in mious.items():
         for seed, miou in by_seed.items():
-            metrics = {"classes": ["background", "divider"], "iou": [0.9, miou], "miou": miou}
+            classes = ["background", "divider", "ped_crossing", "boundary"]
+            metrics = {"classes": classes, "class_set": "nuscenes-map", "iou": [0.9, miou, miou, miou], "miou": miou}
             record = {"seed": seed, "config_hash": config_hash(exp.config(exp.variant(name), seed)), "metrics": metrics}
             path = results / exp.name / name / f"seed{seed}.json"
             path.parent.mkdir(parents=True, exist_ok=True)

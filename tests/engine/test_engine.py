@@ -177,6 +177,11 @@ def test_predict_refuses_a_truncated_image_naming_it(trained_run, tiny_overrides
     assert main([*args, "--out", str(tmp_path / "pred")]) == 2  # was exit 0 with a grey half image
     assert f"image {victim} is a truncated PNG" in capsys.readouterr().err
     assert not (tmp_path / "pred").exists()
+    victim.write_bytes(b"")  # a zero-byte file: was a cv2.error traceback
+    assert main([*args, "--out", str(tmp_path / "pred")]) == 2
+    err = capsys.readouterr().err
+    assert f"image {victim} is empty (0 bytes)" in err and "Traceback" not in err
+    assert not (tmp_path / "pred").exists()
 
 
 def test_predict_resizes_native_images_and_rescales_k(trained_run, tiny_overrides, tmp_path):

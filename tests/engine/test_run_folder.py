@@ -123,6 +123,7 @@ def test_stale_temp_files_are_removed_and_force_clears_only_the_run(tmp_path):
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)
     (run / "checkpoints" / ".epoch003.ckpt.77.tmp").write_bytes(b"x")
+    (run / "checkpoints" / "epoch002.ckpt").write_bytes(b"x")  # a run: it has a checkpoint
     (run / "notes.txt").write_text("mine")
     with pytest.raises(RunFolderError, match="already holds a run"):
         prepare_run_folder(run)

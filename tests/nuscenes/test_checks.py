@@ -90,6 +90,15 @@ def test_truncated_jpeg_is_named_not_used(copy):
         _dataset(copy)[0]
 
 
+@pytest.mark.parametrize("table", ["sample.json", "log.json"])
+def test_a_truncated_devkit_table_is_named(copy, table):
+    path = copy / "v1.0-mini" / table
+    text = path.read_text()
+    path.write_text(text[: len(text) // 2])
+    with pytest.raises(DatasetError, match=rf"nuScenes table {path} is not valid JSON \(truncated or edited\?.*re-run"):
+        _dataset(copy)
+
+
 @pytest.mark.parametrize(
     ("splits", "message"),
     [

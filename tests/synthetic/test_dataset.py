@@ -164,3 +164,64 @@ def test_rig_randomization_draws_one_rig_per_training_scene_within_its_ranges(cf
     assert "rig_randomization" not in render_settings(cfg, "train")
     with pytest.raises(ConfigError, match="rig_randomization.height_m"):
         with_overrides(cfg, ["data.synthetic.rig_randomization.height_m=[0.5, -0.5]"])
+
+
+def _flip_bits(data: bytes) -> bytes:
+    mid = len(data) // 2
+    return data[:mid] + bytes(b ^ 0xFF for b in data[mid : mid + 16]) + data[mid + 16 :]
+
+
+def _wrong_size(data: bytes) -> bytes:
+    import cv2
+
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    return cv2.imencode(".png", cv2.resize(img, (img.shape[1] // 2, img.shape[0] // 2)))[1].tobytes()
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (lambda data: b"", r"is empty \(0 bytes\)"),
+        (_flip_bits, r"is not a readable image \(corrupt\?\)"),
+        (_wrong_size, r"is 88 x 32 px, the cache's settings say 176 x 64"),
+    ],
+    ids=["zero-byte", "bit-flipped", "wrong-size"],
+)
+def test_synth_renders_again_every_sample_the_dataset_refuses(tmp_path, capsys, damage, message):
+    from bimapper.errors import BimapperError
+
+    args = ["synth", "--split", "val", "--scenes", "1", "--frames", "2", "--size", "64x176", "--out", str(tmp_path)]
+    args += ["--set", "data.synthetic.towns={val: 1}"]
+    assert main(args) == 0
+    cfg = load_config(
+        None,
+        [
+            "data.image_size_hw=[64, 176]",
+            "data.synthetic.scenes={val: 1}",
+            "data.synthetic.frames=2",
+            "data.synthetic.towns={val: 1}",
+            f"data.synthetic.cache={tmp_path}",
+        ],
+    )
+    good = SyntheticDataset(cfg, "val")[1]["images"]
+    png = tmp_path / "val" / "0000" / "001" / "CAM_FRONT_LEFT.png"
+    png.write_bytes(damage(png.read_bytes()))
+    with pytest.raises(BimapperError, match=rf"{png} {message}.*re-run `bimapper synth`"):
+        SyntheticDataset(cfg, "val")[1]  # an error naming the file, whose advice ...
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "1 samples rendered, 1 already there" in capsys.readouterr().out  # ... is true: synth repairs it
+    assert torch.equal(SyntheticDataset(cfg, "val")[1]["images"], good)
+
+
+def test_a_truncated_cache_record_is_an_error_naming_it(tmp_path, capsys):
+    args = ["synth", "--split", "val", "--scenes", "1", "--frames", "1", "--size", "64x176", "--out", str(tmp_path)]
+    args += ["--set", "data.synthetic.towns={val: 1}"]
+    assert main(args) == 0
+    info = tmp_path / "dataset.json"
+    info.write_text(info.read_text()[:40])
+    capsys.readouterr()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"render-cache record {info} is not valid JSON" in err and "Traceback" not in err
+    assert "delete the cache folder" in err

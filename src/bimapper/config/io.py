@@ -28,7 +28,8 @@ import yaml
 
 from bimapper.config.schema import Config
 from bimapper.config.typed import from_data, to_data
-from bimapper.errors import ConfigError
+from bimapper.errors import BimapperError, ConfigError
+from bimapper.files import read_limited, short
 from bimapper.rigs import bundled_rigs
 
 __all__ = [
@@ -45,6 +46,8 @@ __all__ = [
     "shipped_config_names",
     "shipped_configs",
     "RESOLVED_CONFIG_NAME",
+    "MAX_YAML_VALUES",
+    "read_yaml_file",
 ]
 
 RESOLVED_CONFIG_NAME = "config.yaml"
@@ -69,8 +72,70 @@ _Loader.add_implicit_resolver(
 )
 
 
-def _load_yaml(text: str) -> Any:
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+MAX_YAML_VALUES = 100_000
+"""Most values a config or experiment YAML may expand to, aliases counted at every use (the shipped
+configs have a few hundred): a nested-alias file of a few hundred bytes can expand to billions."""
+
+
+def _expanded_size(node: yaml.Node, where: str) -> int:
+    """Number of values ``node`` stands for with every alias expanded; refuses recursive aliases and
+    stops counting past :data:`MAX_YAML_VALUES`."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(n: yaml.Node) -> int:
+        key = id(n)
+        if key in sizes:
+            return sizes[key]
+        if key in active:
+            raise ConfigError(f"{where}: a YAML alias refers to itself (a recursive value); refused")
+        active.add(key)
+        total = 1
+        if isinstance(n, yaml.SequenceNode):
+            children = n.value
+        elif isinstance(n, yaml.MappingNode):
+            children = [c for pair in n.value for c in pair]
+        else:
+            children = []
+        for child in children:
+            total += size(child)
+            if total > MAX_YAML_VALUES:
+                break
+        active.discard(key)
+        sizes[key] = total
+        return total
+
+    return size(node)
+
+
+def _load_yaml(text: str, where: str = "YAML") -> Any:
+    """``text`` parsed with the YAML 1.2 rules of :class:`_Loader`, refusing a document that expands
+    to more than :data:`MAX_YAML_VALUES` values."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if _expanded_size(node, where) > MAX_YAML_VALUES:
+            raise ConfigError(
+                f"{where}: expands to more than {MAX_YAML_VALUES} values (nested aliases?); a config is far smaller"
+            )
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def read_yaml_file(path: Path, what: str = "config file") -> Any:
+    """A YAML file of at most :data:`~bimapper.files.MAX_INPUT_BYTES` (refused before parsing when
+    larger), parsed as :func:`_load_yaml` does; errors name the file."""
+    try:
+        text = read_limited(path, what)
+    except BimapperError as exc:
+        raise ConfigError(str(exc)) from None
+    try:
+        return _load_yaml(text, str(path))
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({short(str(exc), 400)})") from None
 
 
 _PRESET = "preset:"  # older spelling of "a shipped config by name"
@@ -120,12 +185,7 @@ def _read_yaml(path: Path, chain: tuple[Path, ...] = ()) -> dict[str, Any]:
     path = path.resolve()
     if path in chain:
         raise ConfigError(f"{path}: 'base' chain loops back to itself")
-    try:
-        data = _load_yaml(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from exc
+    data = read_yaml_file(path) or {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
     base = data.pop("base", None)
@@ -166,16 +226,22 @@ def _merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+MAX_OVERRIDE_CHARS = 10_000
+"""Longest ``--set key=value`` accepted."""
+
+
 def parse_override(text: str) -> tuple[list[str], Any]:
     """``"a.b.c=value"`` -> (``["a", "b", "c"]``, YAML-parsed value)."""
     key, sep, raw = text.partition("=")
     parts = key.strip().split(".")
     if not sep or not all(parts):
-        raise ConfigError(f"override '{text}': expected dotted.key=value")
+        raise ConfigError(f"override {short(text)}: expected dotted.key=value")
+    if len(text) > MAX_OVERRIDE_CHARS:
+        raise ConfigError(f"override {short(text)}: {len(text)} characters, at most {MAX_OVERRIDE_CHARS}")
     try:
-        value = _load_yaml(raw) if raw.strip() else ""
+        value = _load_yaml(raw, f"override '{key.strip()}'") if raw.strip() else ""
     except yaml.YAMLError as exc:
-        raise ConfigError(f"override '{text}': value is not valid YAML ({exc})") from exc
+        raise ConfigError(f"override {short(text)}: value is not valid YAML ({short(str(exc), 300)})") from None
     return parts, value
 
 
@@ -188,7 +254,7 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str]) -> dict[str,
         for i, part in enumerate(parts[:-1]):
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise ConfigError(f"override '{text}': '{'.'.join(parts[: i + 1])}' is a value, not a section")
+                raise ConfigError(f"override {short(text)}: '{'.'.join(parts[: i + 1])}' is a value, not a section")
             node = child
         node[parts[-1]] = value
     return out

@@ -14,6 +14,7 @@ import typing
 from typing import Any, Literal, TypeVar, Union
 
 from bimapper.errors import ConfigError
+from bimapper.files import short
 
 __all__ = ["from_data", "to_data"]
 
@@ -46,7 +47,7 @@ def _join(key: str, name: str | int) -> str:
 
 
 def _fail(key: str, tp: Any, value: Any) -> ConfigError:
-    return ConfigError(f"{key or '<root>'}: expected {_describe(tp)}, got {value!r} ({type(value).__name__})")
+    return ConfigError(f"{key or '<root>'}: expected {_describe(tp)}, got {short(value)} ({type(value).__name__})")
 
 
 def from_data(tp: type[T], value: Any, key: str = "") -> T:
@@ -79,7 +80,7 @@ def from_data(tp: type[T], value: Any, key: str = "") -> T:
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(from_data(args[0], v, _join(key, i)) for i, v in enumerate(value))  # type: ignore[return-value]
         if len(value) != len(args):
-            raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}: {value!r}")
+            raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}: {short(value)}")
         return tuple(from_data(a, v, _join(key, i)) for i, (a, v) in enumerate(zip(args, value, strict=True)))  # type: ignore[return-value]
     if origin is list:
         if not isinstance(value, (list, tuple)):

@@ -17,7 +17,7 @@ import torch
 
 from bimapper.errors import BatchError
 
-__all__ = ["FieldSpec", "SCHEMA", "META_KEYS", "validate", "collate", "to_device"]
+__all__ = ["FieldSpec", "SCHEMA", "META_KEYS", "check_calibration", "validate", "collate", "to_device"]
 
 IMAGES = "images"
 INTRINSICS = "intrinsics"
@@ -144,3 +144,42 @@ def collate(samples: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 def to_device(batch: Mapping[str, Any], device: torch.device | str) -> dict[str, Any]:
     """Move every tensor of a batch to ``device`` (non-blocking); ``meta`` is left as it is."""
     return {k: v.to(device, non_blocking=True) if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+
+
+_ROTATION_TOL = 1e-3  # float32 calibration: orthonormal to this
+
+
+def check_calibration(batch_size: int, cameras: int, intrinsics: Any, ego_T_cam: Any) -> None:
+    """Refuse calibration that a model would turn into silent nonsense: ``intrinsics (B, N, 3, 3)`` and
+    ``ego_T_cam (B, N, 4, 4)`` of the images' ``B`` and ``N``, finite, K of the form [[fx, s, cx],
+    [0, fy, cy], [0, 0, 1]] with fx, fy > 0, and rigid transforms (a rotation, last row 0 0 0 1).
+    ``BatchError`` names the input, the sample and the camera. Used by every inference path (the
+    PyTorch :class:`~bimapper.engine.predict.Predictor` and the ONNX runtime one) with the same messages."""
+    arrays = {}
+    for key, value, tail in ((INTRINSICS, intrinsics, (3, 3)), (EGO_T_CAM, ego_T_cam, (4, 4))):
+        arr = value.detach().cpu().double().numpy() if isinstance(value, torch.Tensor) else np.asarray(value)
+        want = (batch_size, cameras, *tail)
+        if arr.shape != want:
+            raise BatchError(
+                f"'{key}': expected shape (B, N, {tail[0]}, {tail[1]}) = {want} for the images, got {arr.shape}"
+            )
+        if not np.issubdtype(arr.dtype, np.number) or not np.isfinite(arr).all():
+            raise BatchError(f"'{key}': values must be finite numbers")
+        arrays[key] = arr.astype(np.float64)
+    k, t = arrays[INTRINSICS], arrays[EGO_T_CAM]
+    bad_k = (
+        (k[..., 0, 0] <= 0)
+        | (k[..., 1, 1] <= 0)
+        | (np.abs(k[..., 1, 0]) > 0)
+        | (np.abs(k[..., 2, :] - [0, 0, 1]).max(-1) > 1e-6)
+    )
+    rot = t[..., :3, :3]
+    ortho = np.abs(rot @ np.swapaxes(rot, -1, -2) - np.eye(3)).max((-1, -2))
+    bad_t = (ortho > _ROTATION_TOL) | (np.linalg.det(rot) < 0) | (np.abs(t[..., 3, :] - [0, 0, 0, 1]).max(-1) > 1e-6)
+    for key, bad, form in (
+        (INTRINSICS, bad_k, "[[fx, s, cx], [0, fy, cy], [0, 0, 1]] with fx, fy > 0"),
+        (EGO_T_CAM, bad_t, "a rigid transform (rotation, translation; last row 0 0 0 1)"),
+    ):
+        if bad.any():
+            b, n = (int(i) for i in np.argwhere(bad)[0])
+            raise BatchError(f"'{key}': sample {b}, camera {n} is not {form}: {arrays[key][b, n].round(4).tolist()}")

@@ -40,8 +40,13 @@ def read_rgb(path: Path, what: str = "image", advice: str = "") -> np.ndarray:
         raise DatasetError(f"{what} {path} is missing{advice}") from None
     except OSError as exc:
         raise DatasetError(f"{what} {path} cannot be read ({exc.strerror}){advice}") from None
-    problem = check_complete(data)
-    bgr = None if problem else cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    problem = "is empty (0 bytes)" if not data else check_complete(data)
+    bgr = None
+    if not problem:
+        try:
+            bgr = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+        except cv2.error:  # OpenCV asserts on some malformed headers instead of returning None
+            bgr = None
     if bgr is None:
         raise DatasetError(f"{what} {path} {problem or 'is not a readable image (corrupt?)'}{advice}")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from bimapper.data.batch import check_calibration
 from bimapper.errors import BimapperError, ConfigError
 
 __all__ = [
@@ -159,6 +160,7 @@ class OnnxPredictor:
         n, (h, w) = len(self.meta["camera_slots"]), self.meta["image_size_hw"]
         if images.dtype != np.uint8 or images.ndim != 5 or images.shape[1:] != (n, 3, h, w):
             raise ConfigError(f"images: expected uint8 (B, {n}, 3, {h}, {w}), got {images.dtype} {images.shape}")
+        check_calibration(images.shape[0], n, intrinsics, ego_T_cam)
         feed = {
             "images": images,
             "intrinsics": np.asarray(intrinsics, np.float32),

@@ -21,7 +21,8 @@ from typing import Any
 
 import torch
 
-from bimapper.errors import ConfigError
+from bimapper.errors import BimapperError, ConfigError
+from bimapper.files import check_name, read_limited, short
 from bimapper.rigs import Camera, Rig
 
 __all__ = ["SlotMap", "parse_slot_map", "remap_cameras", "remap_sample", "CAMERA_AXIS_KEYS"]
@@ -56,9 +57,9 @@ def parse_slot_map(text_or_path: str | Mapping[str, str]) -> SlotMap:
     elif Path(text_or_path).suffix == ".json" or Path(text_or_path).is_file():
         path = Path(text_or_path)
         try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"--slots: cannot read {path} as JSON ({exc})") from None
+            data = json.loads(read_limited(path, "slot map"))
+        except (BimapperError, ValueError) as exc:
+            raise ConfigError(f"--slots: cannot read {path} as JSON ({short(str(exc), 300)})") from None
         if not isinstance(data, dict) or not all(isinstance(v, str) for v in data.values()):
             raise ConfigError(f'--slots: {path} must hold a JSON object {{"SLOT": "CAMERA", ...}}')
         pairs = list(data.items())
@@ -69,6 +70,9 @@ def parse_slot_map(text_or_path: str | Mapping[str, str]) -> SlotMap:
             if not sep or not slot.strip() or not cam.strip():
                 raise ConfigError(f"--slots: '{item}' is not SLOT=CAMERA (e.g. CAM_FRONT_LEFT=left)")
             pairs.append((slot.strip(), cam.strip()))
+    for slot, cam in pairs:
+        check_name(slot, "--slots: slot name", ConfigError)
+        check_name(cam, f"--slots: camera of slot {slot}", ConfigError)
     slots = [s for s, _ in pairs]
     dup = sorted({s for s in slots if slots.count(s) > 1})
     if dup:

@@ -20,7 +20,7 @@ from bimapper.gt.provider import GTProvider
 from bimapper.maps import MapSource
 from bimapper.registry import Registry
 
-__all__ = ["DATASETS", "DatasetSpec", "dataset_spec", "gt_provider", "open_dataset"]
+__all__ = ["DATASETS", "DatasetSpec", "check_dataset", "dataset_spec", "gt_provider", "open_dataset"]
 
 
 @dataclass(frozen=True)
@@ -32,7 +32,8 @@ class DatasetSpec:
     from, or is None where the dataset brings its own labels (``provides_targets``); ``protocol`` names
     the evaluation protocol of its labels (``hdmapnet`` or ``cam2bev``, as the class sets do);
     ``map_settings(cfg)`` the settings that change what its map sources serve (they enter the GT
-    cache key).
+    cache key); ``check(cfg, split)`` the cheap checks a training runs before it writes anything
+    (a render cache of other settings, say).
     """
 
     name: str
@@ -40,6 +41,7 @@ class DatasetSpec:
     map_lookup: Callable[[Config], Callable[[str], MapSource]] | None
     protocol: str
     map_settings: Callable[[Config], dict] = lambda cfg: {}
+    check: Callable[[Config, str], None] = lambda cfg, split: None  # cheap checks before a run writes anything
 
     @property
     def provides_targets(self) -> bool:
@@ -59,6 +61,15 @@ def _synthetic_maps(cfg: Config) -> Callable[[str], MapSource]:
     from bimapper.synthetic.dataset import synthetic_map
 
     return synthetic_map
+
+
+def _synthetic_check(cfg: Config, split: str) -> None:
+    from pathlib import Path
+
+    from bimapper.synthetic.cache_info import check_cache
+
+    if cfg.data.synthetic.cache:
+        check_cache(cfg, split, Path(cfg.data.synthetic.cache))
 
 
 def _nuscenes(cfg: Config, split: str) -> BEVDataset:
@@ -85,7 +96,9 @@ def _cam2bev(cfg: Config, split: str) -> BEVDataset:
     return Cam2BEVDataset(cfg, split)
 
 
-DATASETS.register("synthetic", DatasetSpec("synthetic", _synthetic, _synthetic_maps, "hdmapnet"))
+DATASETS.register(
+    "synthetic", DatasetSpec("synthetic", _synthetic, _synthetic_maps, "hdmapnet", check=_synthetic_check)
+)
 DATASETS.register("nuscenes", DatasetSpec("nuscenes", _nuscenes, _nuscenes_maps, "hdmapnet", _nuscenes_map_settings))
 DATASETS.register("cam2bev", DatasetSpec("cam2bev", _cam2bev, None, "cam2bev"))
 
@@ -105,6 +118,13 @@ def dataset_spec(cfg: Config) -> DatasetSpec:
             f"{spec.protocol} labels ({', '.join(fitting)})"
         )
     return spec
+
+
+def check_dataset(cfg: Config, splits: tuple[str, ...] = ("train", "val")) -> None:
+    """The dataset's cheap checks of ``splits`` (see :class:`DatasetSpec`), before a run writes anything."""
+    spec = dataset_spec(cfg)
+    for split in splits:
+        spec.check(cfg, split)
 
 
 def open_dataset(cfg: Config, split: str) -> BEVDataset:

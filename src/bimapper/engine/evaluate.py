@@ -11,11 +11,14 @@ from typing import Any
 from torch.utils.data import DataLoader, Subset
 
 from bimapper.config import Config, with_overrides
+from bimapper.config.typed import to_data
 from bimapper.data.batch import collate
 from bimapper.data.classes import ClassSet, get_class_set
 from bimapper.engine.data import make_dataset
 from bimapper.engine.predict import Predictor
+from bimapper.engine.run_folder import first_difference, get_dotted
 from bimapper.errors import ConfigError
+from bimapper.files import short
 from bimapper.metrics import BEVMetrics
 from bimapper.models.bimapper import MODELS, gv_kind
 from bimapper.progress import progress
@@ -99,7 +102,31 @@ def evaluate_checkpoint(
     ``data.root``), on ``device`` (``cuda`` runs bf16 autocast unless ``precision="fp32"``)."""
     predictor = Predictor.from_checkpoint(checkpoint, device, precision)
     cfg = with_overrides(predictor.cfg, overrides)
+    check_evaluation_overrides(predictor.cfg, cfg, checkpoint)
     return evaluate(predictor, cfg, split, out_dir, gt_as_pred, limit, str(checkpoint))
+
+
+TRAINED_KEYS = ("model", "grid", "train", "data.classes", "data.image_size_hw")
+"""What a checkpoint fixes: its architecture and weights (``model``), the BEV grid and class channels
+they predict, the input size its view transforms were trained on, and how it was trained. An
+evaluation override of any of these is refused; the others (the data, its split and rig, caches,
+the ground-truth protocol) are applied."""
+
+
+def check_evaluation_overrides(trained: Config, cfg: Config, checkpoint: str | Path) -> None:
+    """Refuse ``cfg`` (the checkpoint's config ``trained`` with overrides) when it changes a
+    :data:`TRAINED_KEYS` setting, naming the key and both values."""
+    stored, now = to_data(trained), to_data(cfg)
+    for key in TRAINED_KEYS:
+        found = first_difference(get_dotted(stored, key), get_dotted(now, key), key)
+        if found:
+            name, old, new = found
+            raise ConfigError(
+                f"--set {name}: the checkpoint {checkpoint} was trained with {short(old)}; {short(new)} cannot apply "
+                f"to a trained model (it fixes {', '.join(TRAINED_KEYS)}); only data, split, rig, cache and "
+                "ground-truth settings can change at evaluation"
+            )
+
 
 
 MODEL_LABELS = {

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 
 from bimapper.config import Config
-from bimapper.data.batch import to_device
+from bimapper.data.batch import check_calibration, to_device
 from bimapper.data.classes import ClassSet, get_class_set
 from bimapper.data.images import read_rgb
 from bimapper.deploy.slots import SlotMap, remap_cameras
@@ -106,6 +106,8 @@ class Predictor:
         """The model's outputs for a collated ``batch`` (moved to the model's device); logits are
         returned in fp32 also under bf16 autocast."""
         self.model.eval()
+        images = batch["images"]
+        check_calibration(images.shape[0], images.shape[1], batch["intrinsics"], batch["ego_T_cam"])
         dtype = self.autocast_dtype
         with torch.no_grad(), torch.autocast(self.device.type, dtype=dtype or torch.float32, enabled=dtype is not None):
             out = self.model(to_device(batch, self.device))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from pathlib import Path
@@ -15,8 +16,9 @@ from lightning.pytorch.utilities.rank_zero import rank_zero_only
 
 from bimapper.config import Config, save_config, with_absolute_paths
 from bimapper.engine.data import BiMapperData
+from bimapper.engine.datasets import check_dataset
 from bimapper.engine.module import BiMapperTask
-from bimapper.engine.run_folder import AtomicCheckpointIO, RunCSVLogger, check_resume, prepare_run_folder
+from bimapper.engine.run_folder import AtomicCheckpointIO, RunCSVLogger, check_resume, prepare_run_folder, run_lock
 from bimapper.errors import ConfigError
 
 __all__ = ["EpochLines", "checkpoint_callbacks", "make_trainer", "train"]
@@ -111,14 +113,17 @@ def train(
             f"has {torch.cuda.device_count()} CUDA GPU(s); use train.accelerator=cpu (or auto)"
         )
     epoch = None
-    if resume is not None:  # before anything is written: readable, weights-only, the same recipe
+    if resume is not None:  # before anything is written: readable, weights-only, the same recipe and data
         epoch = check_resume(cfg, resume).get("epoch")
-    if rank_zero_only.rank == 0:  # DDP workers re-enter here after rank 0 has set the folder up
-        prepare_run_folder(run_dir, resume, force, epoch)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, run_dir)
-    L.seed_everything(cfg.seed, workers=True, verbose=False)
-    task = BiMapperTask(cfg)
-    trainer = make_trainer(cfg, run_dir, **trainer_overrides)
-    trainer.fit(task, datamodule=BiMapperData(cfg), ckpt_path=resume)
+    check_dataset(cfg)
+    rank0 = rank_zero_only.rank == 0  # DDP workers re-enter here after rank 0 has set the folder up
+    with run_lock(run_dir, reentrant=True) if rank0 else contextlib.nullcontext():
+        if rank0:
+            prepare_run_folder(run_dir, resume, force, epoch)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        save_config(cfg, run_dir)
+        L.seed_everything(cfg.seed, workers=True, verbose=False)
+        task = BiMapperTask(cfg)
+        trainer = make_trainer(cfg, run_dir, **trainer_overrides)
+        trainer.fit(task, datamodule=BiMapperData(cfg), ckpt_path=resume)
     return trainer, task

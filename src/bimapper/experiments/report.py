@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import statistics
 from pathlib import Path
 from typing import Any
 
+from bimapper.experiments.records import read_record
 from bimapper.experiments.runner import record_path
 from bimapper.experiments.spec import Experiment, config_hash
 
@@ -24,7 +24,7 @@ def collect(exp: Experiment, results: Path) -> dict[str, list[dict[str, Any]]]:
         for seed in exp.seeds:
             path = record_path(results, exp, v.name, seed)
             if path.is_file():
-                record = json.loads(path.read_text())
+                record = read_record(path)
                 record["_stale"] = record.get("config_hash") != config_hash(exp.config(v, seed))
                 rows.append(record)
         out[v.name] = rows

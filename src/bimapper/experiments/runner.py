@@ -16,13 +16,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import socket
 import statistics
 import subprocess
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -31,9 +29,12 @@ from bimapper.config import Config, load_config, with_absolute_paths, with_overr
 from bimapper.engine.evaluate import evaluate_checkpoint
 from bimapper.engine.module import read_checkpoint
 from bimapper.engine.prepare import prepare_ground_truth
+from bimapper.engine.run_folder import lock_holder, run_lock
 from bimapper.engine.train import train
 from bimapper.errors import ConfigError
+from bimapper.experiments.records import RecordError, read_record, seal
 from bimapper.experiments.spec import Experiment, RobustnessPlan, Variant, config_hash
+from bimapper.files import inside, write_text_atomic
 from bimapper.machine import describe_machine
 from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
@@ -43,7 +44,10 @@ __all__ = ["lock_holder", "record_path", "run_experiment", "run_folder", "run_lo
 
 
 def record_path(results: Path, exp: Experiment, variant: str, seed: int) -> Path:
-    return results / exp.name / variant / f"seed{seed}.json"
+    """``results/<experiment>/<variant>/seed<k>.json`` (never outside ``results``)."""
+    path = results / exp.name / variant / f"seed{seed}.json"
+    inside(results, path.relative_to(results), "result record")
+    return path
 
 
 def run_folder(runs: Path, wanted: str, seed: int) -> Path:
@@ -97,13 +101,11 @@ def _render_key(cfg: Config) -> str:
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    os.replace(tmp, path)
+    write_text_atomic(path, json.dumps(data, indent=1) + "\n", "result record")
 
 
 def _check_record(path: Path, wanted: str) -> dict[str, Any]:
-    record = json.loads(path.read_text())
+    record = read_record(path)
     if record.get("config_hash") != wanted:
         raise ConfigError(
             f"{path}: recorded with config {record.get('config_hash')}, but the variant now gives {wanted}: its "
@@ -114,9 +116,15 @@ def _check_record(path: Path, wanted: str) -> dict[str, Any]:
 
 
 def _shared(results: Path, wanted: str, seed: int) -> tuple[Path, dict[str, Any]] | None:
-    """A record of the same configuration and seed in any experiment under ``results``."""
+    """A record of the same configuration and seed in any experiment under ``results`` (unreadable or
+    inconsistent records of other experiments are skipped with a warning naming them: they must not
+    block this one)."""
     for path in sorted(results.glob(f"*/*/seed{seed}.json")):
-        record = json.loads(path.read_text())
+        try:
+            record = read_record(path)
+        except RecordError as exc:
+            warnings.warn(f"skipped: {exc}", stacklevel=2)
+            continue
         if record.get("config_hash") == wanted and "shared_from" not in record:
             return path, record
     return None
@@ -135,65 +143,6 @@ def shareable_record(
     if shared is not None and plan is not None and not _covers(shared[1].get("robustness", {}), plan):
         return None
     return shared
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's live process
-        return True
-    return True
-
-
-def _lock_path(run_dir: Path) -> Path:
-    return run_dir.with_name(run_dir.name + ".lock")
-
-
-def lock_holder(run_dir: Path) -> dict[str, Any] | None:
-    """The live process (pid, host, started) holding ``run_dir``'s lock, or None when none does (no lock,
-    an unreadable one, or one whose process on this host is gone)."""
-    try:
-        holder = json.loads(_lock_path(run_dir).read_text())
-    except (OSError, ValueError):
-        return None
-    pid = holder.get("pid") if isinstance(holder, dict) else None
-    if not isinstance(pid, int):
-        return None
-    return holder if holder.get("host") != socket.gethostname() or _alive(pid) else None
-
-
-@contextmanager
-def run_lock(run_dir: Path) -> Iterator[None]:
-    """Hold ``<run_dir>.lock`` while a run trains or scores: a second runner on the same (config, seed),
-    from another experiment that shares it or another shell, stops with the holder's pid instead of
-    writing the same checkpoints. A lock left by a process that died is taken over."""
-    lock = _lock_path(run_dir)
-    lock.parent.mkdir(parents=True, exist_ok=True)
-    me = {"pid": os.getpid(), "host": socket.gethostname(), "started": time.strftime("%Y-%m-%d %H:%M:%S")}
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            holder = lock_holder(run_dir)
-            if holder is not None:
-                raise ConfigError(
-                    f"{run_dir}: in use by process {holder['pid']} on {holder.get('host')} since "
-                    f"{holder.get('started')} (lock {lock}); wait for it to finish, or delete the lock if that "
-                    "process is gone"
-                ) from None
-            lock.unlink(missing_ok=True)  # its holder died (or the lock is unreadable): take it over
-            continue
-        with os.fdopen(fd, "w") as f:
-            json.dump(me, f)
-        break
-    else:
-        raise ConfigError(f"{run_dir}: could not take the lock {lock}")
-    try:
-        yield
-    finally:
-        lock.unlink(missing_ok=True)
 
 
 def _run_identity(cfg: Config) -> str:
@@ -334,6 +283,7 @@ def run_experiment(
         if shared is not None:
             record = {**shared[1], "experiment": exp.name, "variant": variant.name, "shared_from": str(shared[0])}
             record["command"] = f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}"
+            record = seal(record)
             _write_json(path, record)
             records.append(record)
             echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: the same run as {shared[0]}, shared")
@@ -342,7 +292,7 @@ def run_experiment(
         eta = f", about {statistics.median(times) * left / 60:.0f} min left" if times else ""
         echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: running (config {wanted}{eta})")
         with run_lock(run_folder(runs, wanted, seed)):
-            record = _run_one(exp, variant, seed, cfg, wanted, runs, workers, echo)
+            record = seal(_run_one(exp, variant, seed, cfg, wanted, runs, workers, echo))
         _write_json(path, record)
         records.append(record)
         times.append(record["wall_time_s"])

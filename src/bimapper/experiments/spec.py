@@ -26,7 +26,9 @@ from typing import Any
 import yaml
 
 from bimapper.config import Config, config_to_yaml, load_config, with_overrides
+from bimapper.config.io import read_yaml_file
 from bimapper.errors import ConfigError
+from bimapper.files import check_name, short
 
 __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_experiment"]
 
@@ -154,10 +156,7 @@ def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"experiment file {path} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    data = read_yaml_file(path, "experiment file")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping with base, seeds and variants")
     unknown = sorted(set(data) - _TOP_KEYS)
@@ -177,8 +176,10 @@ def load_experiment(path: str | Path) -> Experiment:
         unknown = sorted(set(v) - _VARIANT_KEYS)
         if unknown:
             raise ConfigError(f"{where} ({v['name']}): unknown key(s) {unknown}; allowed: {sorted(_VARIANT_KEYS)}")
-        if not all(c.isalnum() or c in "-_." for c in v["name"]):
-            raise ConfigError(f"{where}.name: letters, digits and -_. only (it names a folder), got {v['name']!r}")
+        if not all(c.isalnum() or c in "-_." for c in v["name"]) or ".." in v["name"]:
+            raise ConfigError(
+                f"{where}.name: letters, digits and -_. only, no '..' (it names a folder), got {short(v['name'])}"
+            )
         paper = v.get("paper", {}) or {}
         if not isinstance(paper, dict) or not all(isinstance(x, (int, float)) for x in paper.values()):
             raise ConfigError(f"{where}.paper: expected a mapping of metric -> number, got {paper!r}")
@@ -196,7 +197,7 @@ def load_experiment(path: str | Path) -> Experiment:
     if not variants or len(set(names)) != len(names):
         raise ConfigError(f"{path}.variants: expected a non-empty list of distinctly named variants, got {names}")
     exp = Experiment(
-        str(data.get("name", path.stem)),
+        check_name(str(data.get("name", path.stem)), f"{path}.name (it names the results folder)", ConfigError),
         _strings(data["base"], f"{path}.base"),
         tuple(seeds),
         tuple(variants),

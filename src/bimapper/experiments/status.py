@@ -4,10 +4,10 @@ identified by config hash and seed, so one training can serve several files)."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from bimapper.experiments.records import read_record
 from bimapper.experiments.runner import lock_holder, record_path, run_folder, shareable_record
 from bimapper.experiments.spec import Experiment, config_hash
 
@@ -41,7 +41,7 @@ def experiment_status(
                 wanted = config_hash(exp.config(v, seed))
                 path = record_path(results, exp, v.name, seed)
                 if path.is_file():
-                    same = json.loads(path.read_text()).get("config_hash") == wanted
+                    same = read_record(path)["config_hash"] == wanted
                     rows.append(RunState(exp.name, v.name, seed, wanted, "recorded" if same else "stale"))
                     continue
                 shared = shareable_record(results, wanted, seed, exp.robustness)

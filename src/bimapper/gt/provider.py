@@ -26,6 +26,7 @@ import torch
 from bimapper.config import Config
 from bimapper.data.classes import get_class_set
 from bimapper.errors import BatchError, ConfigError
+from bimapper.files import process_alive, write_error
 from bimapper.gt.camplane import camplane_gt, reference_camplane_gt
 from bimapper.gt.raster import one_hot, rasterise
 from bimapper.gt.vectors import MapVector, MapVectorizer
@@ -175,7 +176,7 @@ class GTProvider:
         stale = []
         for tmp in self.cache.glob("*/.*.tmp.npz"):
             pid = tmp.name.split(".")[-3]
-            if not pid.isdigit() or not _alive(int(pid)):
+            if not pid.isdigit() or not process_alive(int(pid)):
                 tmp.unlink(missing_ok=True)
                 stale.append(tmp)
         return stale
@@ -184,14 +185,19 @@ class GTProvider:
     def store(path: Path, out: Mapping[str, np.ndarray]) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
-        np.savez_compressed(
-            tmp,
-            bev_index=out["bev_index"],
-            instances=out["instances"],
-            camplane=out["camplane"].astype(np.float16),
-            camplane_valid=out["camplane_valid"],
-        )
-        os.replace(tmp, path)
+        try:
+            np.savez_compressed(
+                tmp,
+                bev_index=out["bev_index"],
+                instances=out["instances"],
+                camplane=out["camplane"].astype(np.float16),
+                camplane_valid=out["camplane_valid"],
+            )
+            os.replace(tmp, path)
+        except OSError as exc:  # a full disk: one line naming the folder, no temp file left
+            raise write_error(exc, path, "ground-truth cache entry") from None
+        finally:
+            tmp.unlink(missing_ok=True)
 
     def attach(self, sample: dict[str, Any], use_cache: bool = True) -> dict[str, Any]:
         """The sample with ``bev_gt``, ``bev_valid``, ``camplane_gt``, ``camplane_valid`` added (tensors);
@@ -203,16 +209,6 @@ class GTProvider:
         out["camplane_gt"] = torch.from_numpy(np.ascontiguousarray(t["camplane"], dtype=np.float32))
         out["camplane_valid"] = torch.from_numpy(np.ascontiguousarray(t["camplane_valid"]))
         return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process
-        return True
-    return True
 
 
 class WithGT(torch.utils.data.Dataset):

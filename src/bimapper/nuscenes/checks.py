@@ -9,8 +9,10 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 from bimapper.errors import DatasetError
+from bimapper.files import check_name, read_json
 
 __all__ = ["MAP_NAMES", "MIN_MAP_VERSION", "DEVKIT_SPLITS", "check_dataroot", "check_map_expansion", "check_split"]
 
@@ -18,12 +20,14 @@ MAP_NAMES = ("singapore-onenorth", "singapore-hollandvillage", "singapore-queens
 MIN_MAP_VERSION = (1, 3)
 DEVKIT_SPLITS = ("train", "val", "test", "mini_train", "mini_val", "train_detect", "train_track")
 _DOWNLOAD = "https://www.nuscenes.org/download"
+_REDOWNLOAD = f" (extract the table again from the nuScenes archive, {_DOWNLOAD}, or re-run `bimapper export-nuscenes`)"
 
 
 def check_dataroot(root: str | Path | None, version: str) -> Path:
     """The dataroot as a path, after checking that it and its ``version`` table folder exist."""
     if root is None:
         raise DatasetError("data.root: set the nuScenes dataroot (the folder holding samples/, maps/ and v1.0-*)")
+    check_name(version, "data.nuscenes.version (it names the table folder)", DatasetError)
     path = Path(root).expanduser()
     if not path.is_dir():
         raise DatasetError(f"nuScenes dataroot {path} does not exist (data.root)")
@@ -36,6 +40,24 @@ def check_dataroot(root: str | Path | None, version: str) -> Path:
             f"(data.nuscenes.version='{version}'){hint}"
         )
     return path
+
+
+def open_devkit(root: Path, version: str) -> Any:
+    """The devkit's ``NuScenes`` of ``root`` / ``version``; a table it cannot parse (truncated, edited)
+    is a :class:`DatasetError` naming the file instead of the devkit's bare ``JSONDecodeError``."""
+    from nuscenes.nuscenes import NuScenes
+
+    try:
+        return NuScenes(version=version, dataroot=str(root), verbose=False)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        for table in sorted((root / version).glob("*.json")):  # the failure path only: find the broken table
+            read_json(table, "nuScenes table", _REDOWNLOAD, expect=None)
+        raise DatasetError(f"nuScenes {version} in {root}: a table is not valid JSON ({exc}){_REDOWNLOAD}") from None
+    except (KeyError, TypeError, AttributeError) as exc:  # valid JSON of the wrong shape
+        raise DatasetError(
+            f"nuScenes {version} in {root}: a table does not have the devkit's layout ({type(exc).__name__}: "
+            f"{str(exc)[:200]}){_REDOWNLOAD}"
+        ) from None
 
 
 def _version_tuple(text: str) -> tuple[int, ...]:

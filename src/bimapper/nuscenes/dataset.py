@@ -25,7 +25,7 @@ from bimapper.config import Config
 from bimapper.data.images import read_rgb
 from bimapper.errors import ConfigError, DatasetError
 from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
-from bimapper.nuscenes.checks import check_dataroot, check_map_expansion, check_split
+from bimapper.nuscenes.checks import check_dataroot, check_map_expansion, check_split, open_devkit
 from bimapper.rigs import load_rig
 
 __all__ = ["NuScenesDataset", "pose_matrix", "read_image"]
@@ -60,7 +60,6 @@ class NuScenesDataset(Dataset):
     """Split ``split`` (train / val / test, mapped by ``data.nuscenes.splits`` to a devkit split)."""
 
     def __init__(self, cfg: Config, split: str) -> None:
-        from nuscenes.nuscenes import NuScenes
         from nuscenes.utils.splits import create_splits_scenes
 
         nc = cfg.data.nuscenes
@@ -70,7 +69,7 @@ class NuScenesDataset(Dataset):
         self.root = check_dataroot(cfg.data.root, nc.version)
         check_split(self.devkit_split, nc.version)
         self.cameras = load_rig(cfg.data.rig).camera_names
-        nusc = NuScenes(version=nc.version, dataroot=str(self.root), verbose=False)
+        nusc = open_devkit(self.root, nc.version)
         names = set(create_splits_scenes()[self.devkit_split])
         scenes = [s for s in nusc.scene if s["name"] in names]
         if not scenes:

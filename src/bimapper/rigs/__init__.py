@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from bimapper.errors import RigError
+from bimapper.errors import BimapperError, RigError
+from bimapper.files import check_name, read_limited, short
 from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
 
 __all__ = ["CalibrationWarning", "Camera", "Rig", "load_rig", "bundled_rigs", "rig_from_dict", "rig_section"]
@@ -132,9 +133,9 @@ def _read_rig(name_or_path: str | Path) -> tuple[str, str, Any]:
         if not path.is_file():
             raise RigError(f"rig '{text}': no such file, and not a bundled rig (bundled: {', '.join(bundled_rigs())})")
         try:
-            source, raw = str(path), path.read_text(encoding="utf-8")
-        except UnicodeDecodeError as exc:
-            raise RigError(f"{path}: not UTF-8 text (byte {exc.start}); a rig file is JSON") from None
+            source, raw = str(path), read_limited(path, "rig file")
+        except BimapperError as exc:
+            raise RigError(f"{exc}; a rig file is JSON (docs/rigs.md)") from None
     try:
         data = json.loads(raw)
     except json.JSONDecodeError as exc:
@@ -160,7 +161,7 @@ def _matrix(value: Any, shape: tuple[int, ...], where: str) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise RigError(f"{where}: expected numbers of shape {shape}, got {value!r}") from exc
+        raise RigError(f"{where}: expected numbers of shape {shape}, got {short(value)}") from exc
     if arr.shape != shape:
         raise RigError(f"{where}: expected shape {shape}, got {arr.shape}")
     if not np.isfinite(arr).all():
@@ -174,6 +175,7 @@ def _camera(entry: Any, where: str) -> Camera:
     name = entry.get("name")
     if not isinstance(name, str) or not name:
         raise RigError(f"{where}: 'name' must be a non-empty string")
+    check_name(name, f"{where}.name (camera names become image file names)", RigError)
     where = f"{where} ('{name}')"
     unknown = sorted(set(entry) - _CAMERA_KEYS)
     if unknown:
@@ -194,7 +196,7 @@ def _camera(entry: Any, where: str) -> Camera:
         if key in entry:
             stated = entry[key]
             if isinstance(stated, bool) or not isinstance(stated, (int, float)) or not math.isfinite(stated):
-                raise RigError(f"{where}.{key}: expected a finite number of degrees, got {stated!r}")
+                raise RigError(f"{where}.{key}: expected a finite number of degrees, got {short(stated)}")
             diff = (cam.optical_axis_yaw_deg - stated + 180) % 360 - 180
             if abs(diff) > _YAW_TOL_DEG:
                 raise RigError(
@@ -240,7 +242,7 @@ def rig_from_dict(data: Any, source: str = "rig", default_name: str = "rig") -> 
         and len(size) == 2
         and all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)
     ):
-        raise RigError(f"{source}.image_size_hw: expected two positive integers [H, W], got {size!r}")
+        raise RigError(f"{source}.image_size_hw: expected two positive integers [H, W], got {short(size)}")
     cams = data["cameras"]
     if not isinstance(cams, list) or not cams:
         raise RigError(f"{source}.cameras: expected a non-empty list of cameras")
@@ -252,6 +254,7 @@ def rig_from_dict(data: Any, source: str = "rig", default_name: str = "rig") -> 
     name = data.get("name", default_name)
     if not isinstance(name, str) or not name:
         raise RigError(f"{source}.name: must be a non-empty string")
+    check_name(name, f"{source}.name", RigError)
     for i, cam in enumerate(cameras):
         _warn_if_implausible(cam, (size[0], size[1]), f"{source}: cameras[{i}] ({cam.name})")
     return Rig(name, (size[0], size[1]), cameras)

@@ -8,11 +8,15 @@ from pathlib import Path
 
 from bimapper.config import Config
 from bimapper.errors import ConfigError
+from bimapper.files import read_json
 from bimapper.rigs import load_rig
 
 __all__ = ["INFO_NAME", "check_cache", "render_settings"]
 
 INFO_NAME = "dataset.json"
+_INFO_ADVICE = (
+    " (it records how the cache was rendered; delete the cache folder, or render into a new one with `bimapper synth`)"
+)
 
 
 def render_settings(cfg: Config, split: str) -> dict:
@@ -62,7 +66,7 @@ def check_cache(cfg: Config, split: str, cache: Path) -> None:
                 "rendered; render into a new folder with `bimapper synth`"
             )
         return
-    recorded = json.loads(info_path.read_text()).get("splits", {}).get(split)
+    recorded = read_json(info_path, "render-cache record", _INFO_ADVICE).get("splits", {}).get(split)
     if recorded is None:
         if has_samples:
             raise ConfigError(

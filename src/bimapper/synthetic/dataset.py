@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import functools
 import json
-import os
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -31,8 +30,9 @@ import torch
 from torch.utils.data import Dataset
 
 from bimapper.config import Config
-from bimapper.data.images import check_complete, read_rgb
-from bimapper.errors import BimapperError, ConfigError
+from bimapper.data.images import read_rgb
+from bimapper.errors import BimapperError, ConfigError, DatasetError
+from bimapper.files import check_name, inside, read_json, write_error, write_text_atomic
 from bimapper.maps import MapSource
 from bimapper.rigs import Rig, load_rig
 from bimapper.synthetic.cache_info import check_cache
@@ -51,6 +51,7 @@ __all__ = [
     "sample_dir",
     "write_sample",
     "read_sample",
+    "image_sizes",
 ]
 
 SPLITS = ("train", "val", "test")
@@ -161,41 +162,63 @@ def sample_dir(root: str | Path, split: str, scene: int, frame: int) -> Path:
     return Path(root) / split / f"{scene:04d}" / f"{frame:03d}"
 
 
+def _image_path(folder: Path, name: str, ipm: bool = False) -> Path:
+    """Where camera ``name``'s image of a sample folder lives; never outside the folder."""
+    check_name(name, "camera name (it names the image file)")
+    return inside(folder, Path("ipm" if ipm else ".") / f"{name}.png", "synthetic-cache image")
+
+
 def _write_png(path: Path, rgb: np.ndarray) -> None:
-    if not cv2.imwrite(
-        str(path), cv2.cvtColor(rgb.transpose(1, 2, 0), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 3]
-    ):
-        raise BimapperError(f"cannot write image {path}")
+    try:
+        ok, data = cv2.imencode(
+            ".png", cv2.cvtColor(rgb.transpose(1, 2, 0), cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, 3]
+        )
+        if not ok:
+            raise BimapperError(f"cannot encode image {path}")
+        path.write_bytes(data.tobytes())
+    except OSError as exc:
+        path.unlink(missing_ok=True)  # a half-written image is not left for a later read
+        raise write_error(exc, path, "image") from None
 
 
 _REPAIR = " (re-run `bimapper synth` / `bimapper demo` with the same settings: it renders such samples again)"
 
 
-def _read_png(path: Path) -> np.ndarray:
-    return read_rgb(path, "synthetic-cache image", _REPAIR).transpose(2, 0, 1)
+def _read_png(path: Path, size_hw: tuple[int, int] | None) -> np.ndarray:
+    rgb = read_rgb(path, "synthetic-cache image", _REPAIR)
+    if size_hw is not None and rgb.shape[:2] != tuple(size_hw):
+        raise DatasetError(
+            f"synthetic-cache image {path} is {rgb.shape[1]} x {rgb.shape[0]} px, the cache's settings say "
+            f"{size_hw[1]} x {size_hw[0]}{_REPAIR}"
+        )
+    return rgb.transpose(2, 0, 1)
 
 
-def sample_complete(folder: Path) -> bool:
-    """Whether a cached sample folder is whole: a readable ``sample.json`` and every image it lists
-    present and complete (a killed or truncated write makes it incomplete; ``synth`` renders it again)."""
+def sample_complete(
+    folder: Path, sizes_hw: tuple[tuple[int, int] | None, tuple[int, int] | None] = (None, None)
+) -> bool:
+    """Whether a cached sample folder is one :func:`read_sample` accepts: a readable ``sample.json`` and
+    every image it lists present, decodable and of ``sizes_hw`` (images, IPM images; ``None``: any
+    size). A killed or truncated write, an empty, corrupt or wrong-size file makes it incomplete;
+    ``synth`` renders it again."""
     try:
-        record = json.loads((folder / "sample.json").read_text())
-        names = record["meta"]["camera_names"]
-        images = [folder / f"{n}.png" for n in names]
-        if "intrinsics_ipm" in record:
-            images += [folder / "ipm" / f"{n}.png" for n in names]
-        return all(check_complete(p.read_bytes()) is None for p in images)
-    except (OSError, ValueError, KeyError, TypeError):
+        _read_folder(folder, *sizes_hw)
+    except (BimapperError, OSError, ValueError, KeyError, TypeError):
         return False
+    return True
 
 
 def write_sample(root: str | Path, sample: dict[str, Any]) -> Path:
     """Write a rendered sample into the cache layout; ``sample.json`` last, atomically."""
     meta = sample["meta"]
     folder = sample_dir(root, meta["split"], meta["scene"], meta["frame"])
-    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_error(exc, folder / "sample.json", "sample folder") from None
+    (folder / "sample.json").unlink(missing_ok=True)  # a sample being rewritten is incomplete until the end
     for i, name in enumerate(meta["camera_names"]):
-        _write_png(folder / f"{name}.png", sample["images"][i])
+        _write_png(_image_path(folder, name), sample["images"][i])
     record = {
         "intrinsics": sample["intrinsics"].tolist(),
         "ego_T_cam": sample["ego_T_cam"].tolist(),
@@ -205,36 +228,53 @@ def write_sample(root: str | Path, sample: dict[str, Any]) -> Path:
     if "images_ipm" in sample:
         (folder / "ipm").mkdir(exist_ok=True)
         for i, name in enumerate(meta["camera_names"]):
-            _write_png(folder / "ipm" / f"{name}.png", sample["images_ipm"][i])
+            _write_png(_image_path(folder, name, ipm=True), sample["images_ipm"][i])
         record["intrinsics_ipm"] = sample["intrinsics_ipm"].tolist()
-    tmp = folder / "sample.json.tmp"
-    tmp.write_text(json.dumps(record))
-    os.replace(tmp, folder / "sample.json")
+    write_text_atomic(folder / "sample.json", json.dumps(record), "sample record")
     return folder
 
 
-def read_sample(root: str | Path, split: str, scene: int, frame: int) -> dict[str, Any]:
-    """Read a cached sample: exactly the arrays :func:`render_sample` gives."""
-    folder = sample_dir(root, split, scene, frame)
+def _read_folder(
+    folder: Path, size_hw: tuple[int, int] | None = None, ipm_hw: tuple[int, int] | None = None
+) -> dict[str, Any]:
     path = folder / "sample.json"
-    if not path.is_file():
-        raise BimapperError(f"sample {split}/{scene}/{frame} is not in the cache {root} (missing {path})")
-    try:
-        record = json.loads(path.read_text())
-    except ValueError as exc:
-        raise BimapperError(f"{path} is not valid JSON ({exc}){_REPAIR}") from None
+    record = read_json(path, "synthetic-cache sample record", _REPAIR)
     names = record["meta"]["camera_names"]
     sample = {
-        "images": np.stack([_read_png(folder / f"{n}.png") for n in names]),
+        "images": np.stack([_read_png(_image_path(folder, n), size_hw) for n in names]),
         "intrinsics": np.array(record["intrinsics"], np.float32),
         "ego_T_cam": np.array(record["ego_T_cam"], np.float32),
         "ego_pose": np.array(record["ego_pose"], np.float64),
     }
     if "intrinsics_ipm" in record:
-        sample["images_ipm"] = np.stack([_read_png(folder / "ipm" / f"{n}.png") for n in names])
+        sample["images_ipm"] = np.stack([_read_png(_image_path(folder, n, ipm=True), ipm_hw) for n in names])
         sample["intrinsics_ipm"] = np.array(record["intrinsics_ipm"], np.float32)
     sample["meta"] = record["meta"]
     return sample
+
+
+def read_sample(
+    root: str | Path,
+    split: str,
+    scene: int,
+    frame: int,
+    size_hw: tuple[int, int] | None = None,
+    ipm_hw: tuple[int, int] | None = None,
+) -> dict[str, Any]:
+    """Read a cached sample: exactly the arrays :func:`render_sample` gives. ``size_hw`` / ``ipm_hw``:
+    the image sizes the cache's settings promise (a file of another size is an error naming it)."""
+    folder = sample_dir(root, split, scene, frame)
+    if not (folder / "sample.json").is_file():
+        raise BimapperError(
+            f"sample {split}/{scene}/{frame} is not in the cache {root} (missing {folder / 'sample.json'})"
+        )
+    return _read_folder(folder, size_hw, ipm_hw)
+
+
+def image_sizes(cfg: Config) -> tuple[tuple[int, int], tuple[int, int] | None]:
+    """(camera image size, IPM source image size or None) of ``cfg``'s rendered samples."""
+    ipm = cfg.data.synthetic.ipm_size_hw
+    return tuple(cfg.data.image_size_hw), (tuple(ipm) if ipm is not None else None)
 
 
 def _tensors(raw: dict[str, Any]) -> dict[str, Any]:
@@ -271,7 +311,7 @@ class SyntheticDataset(Dataset):
     def __getitem__(self, i: int) -> dict[str, Any]:
         scene, frame = self.index(i)
         if self.cache is not None and (sample_dir(self.cache, self.split, scene, frame) / "sample.json").is_file():
-            raw = read_sample(self.cache, self.split, scene, frame)
+            raw = read_sample(self.cache, self.split, scene, frame, *image_sizes(self.cfg))
         else:
             raw = render_sample(self.cfg, self.split, scene, frame)
         return _tensors(raw)

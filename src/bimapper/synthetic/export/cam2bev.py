@@ -25,6 +25,7 @@ from bimapper.cam2bev.labels import LabelGeometry
 from bimapper.cam2bev.palette import PALETTE, colour_key
 from bimapper.config import Config, with_overrides
 from bimapper.errors import BimapperError, ConfigError
+from bimapper.files import check_name, inside
 from bimapper.geometry import FlatPose
 from bimapper.progress import progress
 from bimapper.rigs import Rig
@@ -165,7 +166,10 @@ def export_cam2bev(cfg: Config, out: str | Path, splits: tuple[str, ...] = ("tra
                 scene = scene_of(cfg, split, s)
                 rig, town = scene.rig, cached_town(cfg.seed, split, scene.town_index)
                 renderer = Renderer(town)
-                folders = {c: out / split / c for c in (*rig.camera_names, "bev", "bev+occlusion")}
+                folders = {
+                    c: inside(out, Path(split) / check_name(c, "camera name"), "export-cam2bev")
+                    for c in (*rig.camera_names, "bev", "bev+occlusion")
+                }
                 for f in folders.values():
                     f.mkdir(parents=True, exist_ok=True)
                 for frame in range(sc.frames):

@@ -37,7 +37,8 @@ from shapely.geometry import LineString, Polygon
 from shapely.ops import unary_union
 
 from bimapper.config import Config, config_to_yaml, with_overrides
-from bimapper.errors import ConfigError
+from bimapper.errors import BimapperError, ConfigError
+from bimapper.files import check_name, inside
 from bimapper.geometry import rotation_to_quaternion
 from bimapper.maps import MapSource
 from bimapper.nuscenes.checks import MAP_NAMES
@@ -282,7 +283,9 @@ class _SampleFiles:
     def __init__(self, out: Path, channels: list[str], quality: int) -> None:
         self.out, self.quality = out, quality
         for ch in channels:
-            (out / "samples" / ch).mkdir(parents=True, exist_ok=True)
+            inside(out, Path("samples") / check_name(ch, "camera channel"), "export-nuscenes").mkdir(
+                parents=True, exist_ok=True
+            )
 
     def lidar(self, logfile: str, us: int) -> tuple[str, str, int, int]:
         """A zero-point sweep (the ego pose lives there); returns (filename, format, height, width)."""
@@ -294,7 +297,9 @@ class _SampleFiles:
         """A camera JPEG from ``(3, H, W)`` RGB; returns (filename, format, height, width)."""
         filename = f"samples/{ch}/{logfile}__{ch}__{us}.jpg"
         bgr = cv2.cvtColor(rgb_chw.transpose(1, 2, 0), cv2.COLOR_RGB2BGR)
-        cv2.imwrite(str(self.out / filename), bgr, [cv2.IMWRITE_JPEG_QUALITY, self.quality])
+        target = inside(self.out, filename, "export-nuscenes")
+        if not cv2.imwrite(str(target), bgr, [cv2.IMWRITE_JPEG_QUALITY, self.quality]):
+            raise BimapperError(f"export-nuscenes: cannot write {target}")
         return filename, "jpg", *bgr.shape[:2]
 
 
