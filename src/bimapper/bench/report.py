@@ -28,6 +28,7 @@ class BenchOptions:
     trunks: tuple[str, ...] = ("efficientnet_b0", "regnetx_004", "regnetx_002")
     checkpoint: str | None = None  # 'latency': a trained checkpoint instead of the config's random weights
     backends: tuple[str, ...] = ("eager", "compile", "onnxruntime")  # 'latency'
+    compare: tuple[str, ...] = ()  # 'train': overrides of setting B (A is the config as given)
 
 
 def run_benchmark(what: str, cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
@@ -147,6 +148,40 @@ def _latency(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     return "\n".join(lines), f
 
 
+def _train(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
+    from bimapper.bench.train import compare_settings, profile_step
+
+    if cfg.train.threads is None:
+        cfg = with_overrides(cfg, [f"train.threads={opt.threads}"])
+    head = (
+        f"training steps of '{cfg.name}' ({cfg.model.name}, batch {cfg.train.batch_size}, {cfg.train.num_workers} "
+        f"loader workers) on the real data path, torch {torch.__version__}, {cpu_model()}, device {opt.device}"
+    )
+    if not opt.compare:
+        f = profile_step(cfg, opt.repeats, opt.warmup, opt.device)
+        total = f["median_s"]["total"]
+        lines = [head + f", median of {opt.repeats} steps after {opt.warmup}:", f"{'part':<48}{'ms':>9}{'share':>8}"]
+        for part, sec in f["median_s"].items():
+            if part != "total" and part != "forward_loss":
+                lines.append(f"{part:<48}{sec * 1e3:>9.1f}{100 * sec / total:>7.1f}%")
+        lines.append(f"{'step (sum of the medians differs a little)':<48}{total * 1e3:>9.1f}")
+        lines.append(f"{f['samples_per_s']:.2f} samples/s; backward ops (self CPU time of one profiled step):")
+        lines += [f"  {name:<46}{ms:>9.1f}" for name, ms in f["backward_ops_ms"].items()]
+        return "\n".join(lines), f
+    f = compare_settings(cfg, with_overrides(cfg, list(opt.compare)), opt.repeats, opt.warmup, opt.device)
+    lines = [head + f"; A = as given, B = A + {' '.join(opt.compare)}; {opt.repeats} steps each, alternated:"]
+    for name in ("A", "B"):
+        m = f[name]["median_s"]
+        lines.append(
+            f"{name}: step {m['total'] * 1e3:.1f} ms median (data {m['data'] * 1e3:.1f}, forward + losses "
+            f"{m['forward_loss'] * 1e3:.1f}, backward {m['backward'] * 1e3:.1f}, "
+            f"optimiser {m['optimizer'] * 1e3:.1f}), "
+            f"{f[name]['samples_per_s']:.2f} samples/s; warm-up {f[name]['warmup_s']:.1f} s"
+        )
+    lines.append(f"B / A: {f['speedup_b_over_a']:.2f}x samples/s")
+    return "\n".join(lines), f
+
+
 _RUNNERS = {
     "latency": _latency,
     "model": _model,
@@ -154,6 +189,7 @@ _RUNNERS = {
     "synthetic": _synthetic,
     "gt": _gt,
     "loader": _loader,
+    "train": _train,
 }
 BENCHMARKS = tuple(_RUNNERS)
 """The benchmarks ``bimapper bench`` runs (its first argument)."""

@@ -407,8 +407,12 @@ class TrainConfig:
     sync_batchnorm: bool = False  # multi-GPU: BatchNorm statistics over all GPUs' samples (docs/training.md)
     channels_last: bool = True  # NHWC layout for the convolutions (oneDNN on CPU, tensor cores on GPU)
     keep_checkpoints: str = "all"  # last.ckpt after every epoch, plus all: one per epoch; best: best.ckpt (val mIoU)
+    compile: bool = False  # torch.compile the forward + losses of the training step (engine/speed.py)
+    threads: int | None = None  # intra-op CPU threads of the training process (None: torch's default)
 
     def validate(self, key: str) -> None:
+        if self.threads is not None and self.threads < 1:
+            raise ConfigError(f"{key}.threads: must be >= 1 or null (torch's default), got {self.threads}")
         if self.keep_checkpoints not in ("all", "last", "best"):
             raise ConfigError(
                 f"{key}.keep_checkpoints: expected 'all', 'last' or 'best', got {self.keep_checkpoints!r}"

@@ -13,6 +13,7 @@ import torch
 from bimapper import __version__
 from bimapper.config import Config, config_from_dict, to_data, with_overrides
 from bimapper.data.classes import get_class_set
+from bimapper.engine.speed import compiled_step
 from bimapper.errors import BimapperError
 from bimapper.losses import BiMapperLoss
 from bimapper.metrics import IoUAccumulator
@@ -91,12 +92,13 @@ class BiMapperTask(L.LightningModule):
         self._val_plane: IoUAccumulator | None = None
         self._val_loss = torch.zeros(2, dtype=torch.float64)
         self._resume_rng: dict[str, Any] | None = None  # a resumed checkpoint's RNG, until its epoch starts
+        self._train_forward = compiled_step(cfg, self.model.forward)  # train.compile; a function, not a module
 
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
         return self.model(batch)
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        losses = self.loss(self.model(batch), batch, self.current_epoch)
+        losses = self.loss(self._train_forward(batch), batch, self.current_epoch)
         bs = batch["images"].shape[0]
         for name, value in losses.items():
             self.log(

@@ -19,15 +19,22 @@ from bimapper.engine.data import BiMapperData
 from bimapper.engine.datasets import check_dataset
 from bimapper.engine.module import BiMapperTask
 from bimapper.engine.run_folder import AtomicCheckpointIO, RunCSVLogger, check_resume, prepare_run_folder, run_lock
+from bimapper.engine.speed import apply_speed_settings
 from bimapper.errors import ConfigError
 
 __all__ = ["EpochLines", "checkpoint_callbacks", "make_trainer", "train"]
 
 
-def _precision(cfg: Config) -> str:
+def engine_precision(cfg: Config, device_type: str | None = None) -> str:
+    """Lightning's precision for ``cfg``: ``train.precision``, or for ``auto`` bf16-mixed on a GPU and
+    32-true on the CPU (``device_type``: the device the run uses, default: what ``train.accelerator`` finds)."""
     if cfg.train.precision != "auto":
         return cfg.train.precision
-    return "bf16-mixed" if torch.cuda.is_available() and cfg.train.accelerator in ("auto", "gpu", "cuda") else "32-true"
+    if device_type is None:
+        gpu = torch.cuda.is_available() and cfg.train.accelerator in ("auto", "gpu", "cuda")
+    else:
+        gpu = device_type == "cuda"
+    return "bf16-mixed" if gpu else "32-true"
 
 
 class EpochLines(L.Callback):
@@ -74,7 +81,7 @@ def make_trainer(cfg: Config, run_dir: Path, **overrides) -> L.Trainer:
         devices=t.devices,
         num_nodes=t.num_nodes,
         strategy=strategy,
-        precision=_precision(cfg),
+        precision=engine_precision(cfg),
         gradient_clip_val=t.grad_clip,
         log_every_n_steps=t.log_every_n_steps,
         default_root_dir=str(run_dir),
@@ -116,6 +123,7 @@ def train(
     if resume is not None:  # before anything is written: readable, weights-only, the same recipe and data
         epoch = check_resume(cfg, resume).get("epoch")
     check_dataset(cfg)
+    apply_speed_settings(cfg)
     rank0 = rank_zero_only.rank == 0  # DDP workers re-enter here after rank 0 has set the folder up
     with run_lock(run_dir, reentrant=True) if rank0 else contextlib.nullcontext():
         if rank0:

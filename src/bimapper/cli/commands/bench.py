@@ -34,6 +34,14 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
         default="eager,compile,onnxruntime",
         help="'latency': comma-separated backends to time (default %(default)s; eager always runs)",
     )
+    parser.add_argument(
+        "--compare",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="'train': time setting B = the config plus these overrides against A = the config, steps alternated "
+        "(repeatable); without it 'train' profiles the parts of one step",
+    )
     parser.add_argument("--json", help="also write the figures to this JSON file")
 
 
@@ -59,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         trunks,
         args.checkpoint,
         tuple(b.strip() for b in args.backends.split(",") if b.strip()),
+        tuple(args.compare),
     )
     cfg = config_from_args(args)
     text, figures = run_benchmark(args.what, cfg, options)
