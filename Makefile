@@ -5,7 +5,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 PIP     = $(BIN)/python -m pip install --disable-pip-version-check -q -c requirements/constraints.txt
 
-.PHONY: demo test lint install-dev clean
+.PHONY: demo test lint install-dev clean gpu-check gpu-check-dry
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,13 @@ demo: $(VENV)/.base
 test: $(VENV)/.dev
 	$(BIN)/ruff check src tests
 	$(BIN)/python -m pytest
+
+## The GPU path in one short run on one GPU (docs/PERFORMANCE.md); gpu-check-dry: every stage on the CPU.
+gpu-check: $(VENV)/.dev
+	$(BIN)/bimapper gpu-check --work runs/gpu-check --json runs/gpu-check/rows.json
+
+gpu-check-dry: $(VENV)/.dev
+	$(BIN)/bimapper gpu-check --dry-run --work runs/gpu-check-dry
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis

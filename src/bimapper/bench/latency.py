@@ -26,17 +26,17 @@ __all__ = ["BACKENDS", "time_latency"]
 BACKENDS = ("eager", "compile", "onnxruntime")
 
 
-def _predictor(cfg: Config | None, checkpoint: str | None):
+def _predictor(cfg: Config | None, checkpoint: str | None, device: str = "cpu"):
     from bimapper.engine.predict import Predictor
     from bimapper.models import build_model
     from bimapper.rigs import load_rig
 
     if checkpoint:
-        return Predictor.from_checkpoint(checkpoint, "cpu", "fp32")
+        return Predictor.from_checkpoint(checkpoint, device, "fp32")
     assert cfg is not None
     cfg = with_overrides(cfg, ["model.encoder.pretrained=false"])
     rig = load_rig(cfg.data.rig)
-    return Predictor(build_model(cfg, rig), cfg, rig, "fp32")
+    return Predictor(build_model(cfg, rig).to(device), cfg, rig, "fp32")
 
 
 def time_latency(
@@ -46,24 +46,32 @@ def time_latency(
     warmup: int = 2,
     threads: int = 2,
     backends: tuple[str, ...] = BACKENDS,
+    device: str = "cpu",
 ) -> dict:
-    """Median seconds per batch-1 forward of each backend (and why a backend could not run)."""
+    """Median seconds per batch-1 forward of each backend (and why a backend could not run), fp32, on
+    ``device`` (on a GPU onnxruntime uses its CUDA provider when installed, else the CPU, as noted)."""
     unknown = sorted(set(backends) - set(BACKENDS))
     if unknown:
         raise ConfigError(f"--backends: {unknown} unknown; backends: {', '.join(BACKENDS)}")
     torch.set_num_threads(threads)
-    predictor = _predictor(cfg, checkpoint)
+    predictor = _predictor(cfg, checkpoint, device)
     module = ExportModule(predictor.model).eval()
-    inputs = example_inputs(predictor, 1)
+    inputs = tuple(t.to(device) for t in example_inputs(predictor, 1))
+    sync = torch.cuda.synchronize if torch.device(device).type == "cuda" else (lambda: None)
+
+    def numpy(t: torch.Tensor) -> np.ndarray:
+        sync()
+        return t.float().cpu().numpy()
+
     with torch.no_grad():
-        reference = module(*inputs).numpy()
+        reference = numpy(module(*inputs))
     runners: dict[str, Callable[[], np.ndarray]] = {}
     notes: dict[str, str] = {}
     setup_s: dict[str, float] = {}
 
     def eager() -> np.ndarray:
         with torch.no_grad():
-            return module(*inputs).numpy()
+            return numpy(module(*inputs))
 
     runners["eager"] = eager
     if "compile" in backends:
@@ -75,7 +83,7 @@ def time_latency(
 
             def run_compiled() -> np.ndarray:
                 with torch.no_grad():
-                    return compiled(*inputs).numpy()
+                    return numpy(compiled(*inputs))
 
             runners["compile"] = run_compiled
             setup_s["compile"] = time.perf_counter() - start
@@ -87,9 +95,21 @@ def time_latency(
         try:
             from bimapper.deploy.onnx_export import OnnxPredictor, export_predictor
 
-            path = export_predictor(predictor, Path(tmp.name) / "model.onnx")
-            session = OnnxPredictor(path, threads=threads)
-            feed = [t.numpy() for t in inputs]
+            cpu_predictor = predictor
+            if torch.device(device).type != "cpu":  # the export traces on the CPU: the same weights there
+                cpu_predictor = _predictor(cfg, checkpoint)
+                cpu_predictor.model.load_state_dict(predictor.model.state_dict())
+            path = export_predictor(cpu_predictor, Path(tmp.name) / "model.onnx")
+            providers = ["CPUExecutionProvider"]
+            if torch.device(device).type == "cuda":
+                import onnxruntime as ort
+
+                if "CUDAExecutionProvider" in ort.get_available_providers():
+                    providers.insert(0, "CUDAExecutionProvider")
+                else:
+                    notes["onnxruntime provider"] = "CUDAExecutionProvider not installed: ran on the CPU"
+            session = OnnxPredictor(path, threads=threads, providers=providers)
+            feed = [t.cpu().numpy() for t in inputs]
             runners["onnxruntime"] = lambda: session.logits(*feed)
             setup_s["onnxruntime"] = time.perf_counter() - start
         except Exception as exc:
@@ -113,6 +133,7 @@ def time_latency(
         "threads": threads,
         "repeats": repeats,
         "torch": torch.__version__,
+        "device": device,
         "median_s": {name: statistics.median(v) for name, v in times.items()},
         "max_abs_diff_vs_eager": diffs,
         "setup_s": setup_s,
