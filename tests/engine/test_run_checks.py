@@ -252,3 +252,13 @@ def test_bad_calibration_is_refused_by_onnx_and_pytorch_alike(runtime_and_predic
     with pytest.raises(BatchError) as torch_error:
         predictor.forward({"images": images, "intrinsics": k, "ego_T_cam": t})
     assert str(torch_error.value) == str(onnx_error.value)
+
+
+def test_bf16_autocast_trains_with_clipping_and_the_fused_optimiser(tiny_overrides, tmp_path):
+    """The GPU default (bf16-mixed, fused Adam, grad_clip 35) on the CPU: Lightning's mixed-precision
+    plugin refused to clip a fused optimiser's gradients, so every GPU run stopped at its first step."""
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "train.epochs=1", "train.precision=bf16-mixed"])
+    trainer, task = train(cfg, tmp_path / "run", enable_progress_bar=False)
+    assert trainer.global_step == 1 and trainer.precision == "bf16-mixed"
+    assert task.optimizers().optimizer.defaults["fused"] and cfg.train.grad_clip == 35.0
+    assert (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()

@@ -160,13 +160,19 @@ class GpuCheck:
             self._steps(cfgs["nuscenes"], "bimapper, nuScenes-format export via the devkit", self.stage_limit_s / 2)
         ]
 
+    def _gpu_precision(self) -> list[str]:
+        """The Lightning runs of a dry run use the GPU's default precision (bf16 autocast) on the CPU, so the
+        GPU's precision plugin, clipping and fused optimiser run here too."""
+        return ["train.precision=bf16-mixed"] if self.dry_run else []
+
     def _checkpoint(self, cfgs: dict[str, Config]) -> Path:
         from bimapper.engine import train
 
         run = self.work / "eval-run"
         cfg = with_overrides(
             cfgs["synthetic"],
-            ["train.epochs=1", "train.samples_per_epoch=4", "train.val_samples=2", "train.keep_checkpoints=last"],
+            ["train.epochs=1", "train.samples_per_epoch=4", "train.val_samples=2", "train.keep_checkpoints=last"]
+            + self._gpu_precision(),
         )
         train(cfg, run, force=True, enable_progress_bar=False, accelerator="gpu" if not self.dry_run else "cpu")
         return run / "checkpoints" / "last.ckpt"

@@ -145,6 +145,17 @@ class BiMapperTask(L.LightningModule):
             log["val/asl_miou"] = self._val_plane.compute()["miou"]
         self.log_dict(log, sync_dist=False)  # already global: identical on every rank
 
+    def configure_gradient_clipping(
+        self, optimizer: torch.optim.Optimizer, gradient_clip_val: float | None = None, gradient_clip_algorithm=None
+    ) -> None:
+        """Lightning's clipping, except under bf16 autocast (``bf16-mixed``, the GPU default): there its
+        mixed-precision plugin refuses to clip a fused optimiser's gradients although bf16 needs no loss
+        scaling, so the norm is clipped here directly (what the plugin would compute)."""
+        if gradient_clip_val and self.trainer.precision == "bf16-mixed":
+            torch.nn.utils.clip_grad_norm_(self.parameters(), gradient_clip_val)
+            return
+        super().configure_gradient_clipping(optimizer, gradient_clip_val, gradient_clip_algorithm)
+
     def configure_optimizers(self):
         t = self.cfg.train
         opt = make_optimizer(self.model, self.cfg)
