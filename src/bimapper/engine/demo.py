@@ -18,7 +18,8 @@ from bimapper.engine.data import make_dataset
 from bimapper.engine.evaluate import evaluate
 from bimapper.engine.predict import Predictor
 from bimapper.engine.prepare import prepare_ground_truth
-from bimapper.engine.train import train
+from bimapper.engine.speed import demo_precision
+from bimapper.engine.train import engine_precision, train
 from bimapper.synthetic.cache import render_split
 from bimapper.viz.panels import plot_curves, plot_prediction
 
@@ -34,7 +35,8 @@ def _report(cfg: Config, out: Path, times: dict[str, float]) -> str:
             f"Synthetic world, rig {cfg.data.rig}, {s.towns['train']} train towns ({s.scenes['train']} scenes x "
             f"{s.frames} frames) and {s.towns['val']} held-out val towns; {cfg.train.epochs} epochs of "
             f"{cfg.train.samples_per_epoch} samples, batch {cfg.train.batch_size}, model {cfg.model.name} "
-            f"(C = {cfg.model.channels}, {cfg.model.encoder.name} trunks, images {cfg.data.image_size_hw}).",
+            f"(C = {cfg.model.channels}, {cfg.model.encoder.name} trunks, images {cfg.data.image_size_hw}), "
+            f"precision {engine_precision(cfg)}.",
             "",
             "Timings (s): " + ", ".join(f"{k} {v:.0f}" for k, v in times.items()),
             "",
@@ -47,12 +49,16 @@ def _report(cfg: Config, out: Path, times: dict[str, float]) -> str:
     )
 
 
-def run_demo(base: Config, out: str | Path, workers: int = 2) -> dict[str, Any]:
+def run_demo(base: Config, out: str | Path, workers: int = 2, precision: str = "fp32") -> dict[str, Any]:
     """Run the demo of ``base`` into ``out`` (its caches go to ``out/data`` and ``out/gt``); returns the
     held-out metrics (as in ``metrics.json``) with the report text under ``"report"``. Run again into the
-    same folder, it reuses the caches and trains afresh (the previous demo run's files are replaced)."""
+    same folder, it reuses the caches and trains afresh (the previous demo run's files are replaced).
+    ``precision``: see :func:`bimapper.engine.speed.demo_precision` (``fp32``, the default: the
+    experiments' precision; ``auto``: bf16 autocast where the CPU has native bf16, about 1.9x faster
+    there and 2.0 +- 0.6 mIoU lower on three seeds, docs/PERFORMANCE.md)."""
     out = Path(out)
-    cfg = with_overrides(base, [f"data.synthetic.cache={out / 'data'}", f"gt.cache={out / 'gt'}"])
+    caches = [f"data.synthetic.cache={out / 'data'}", f"gt.cache={out / 'gt'}"]
+    cfg = with_overrides(base, [*caches, *demo_precision(precision)])
     times: dict[str, float] = {}
     start = time.perf_counter()
     for split in ("train", "val"):

@@ -10,7 +10,9 @@ import torch
 
 from bimapper.config import Config
 
-__all__ = ["apply_speed_settings", "compiled_step"]
+__all__ = ["DEMO_PRECISIONS", "apply_speed_settings", "compiled_step", "demo_precision", "native_bf16_cpu"]
+
+DEMO_PRECISIONS = ("auto", "fp32", "bf16")
 
 F = TypeVar("F", bound=Callable)
 
@@ -28,3 +30,24 @@ def compiled_step(cfg: Config, fn: F) -> F:
     if not cfg.train.compile:
         return fn
     return torch.compile(fn, dynamic=False)  # type: ignore[return-value]
+
+
+def native_bf16_cpu() -> bool:
+    """Whether this CPU computes bf16 natively (AVX512-BF16 or AMX), so oneDNN's bf16 convolutions are
+    fast; elsewhere bf16 is emulated and slower than fp32."""
+    cpu = getattr(torch, "cpu", None)
+    checks = [getattr(cpu, name, None) for name in ("_is_avx512_bf16_supported", "_is_amx_tile_supported")]
+    return any(check() for check in checks if check is not None)
+
+
+def demo_precision(choice: str) -> list[str]:
+    """The overrides that give ``bimapper demo --precision choice``: ``fp32``; ``bf16`` (bf16 autocast,
+    ``train.precision=bf16-mixed``); ``auto``: bf16 on a GPU (the engine's default there) and on a CPU
+    with native bf16, else fp32."""
+    if choice not in DEMO_PRECISIONS:
+        raise ValueError(f"--precision: '{choice}' is not one of {', '.join(DEMO_PRECISIONS)}")
+    if choice == "bf16" or (choice == "auto" and not torch.cuda.is_available() and native_bf16_cpu()):
+        return ["train.precision=bf16-mixed"]
+    if choice == "fp32":
+        return ["train.precision=32-true"]
+    return []
