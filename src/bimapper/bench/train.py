@@ -14,7 +14,6 @@ at ``train.grad_clip``, and the optimiser step, under the precision the engine w
 
 from __future__ import annotations
 
-import contextlib
 import statistics
 import time
 from collections.abc import Callable, Iterator
@@ -84,7 +83,7 @@ class TrainSetup:
         if self.device.type == "cuda":
             torch.cuda.synchronize(self.device)
 
-    def step(self, timer: Callable[[str], contextlib.AbstractContextManager] | None = None) -> dict[str, float]:
+    def step(self) -> dict[str, float]:
         """One training step; returns seconds per phase (``data``, ``forward_loss``, ``backward``,
         ``clip``, ``optimizer``, ``total``)."""
         times: dict[str, float] = {}
@@ -215,12 +214,13 @@ def compare_settings(cfg_a: Config, cfg_b: Config, steps: int = 20, warmup: int 
     dev = torch.device(device)
     setups = {"A": TrainSetup(cfg_a, dev), "B": TrainSetup(cfg_b, dev)}
     times: dict[str, list[dict[str, float]]] = {"A": [], "B": []}
+    warmup_s: dict[str, float] = {}
     for name, s in setups.items():
         apply_speed_settings(s.cfg)
         warm_start = time.perf_counter()
         for _ in range(warmup):
             s.step()
-        times[name + "_warmup_s"] = time.perf_counter() - warm_start  # type: ignore[assignment]
+        warmup_s[name] = time.perf_counter() - warm_start
     for _ in range(steps):
         for name, s in setups.items():
             apply_speed_settings(s.cfg)  # thread settings belong to a setting
@@ -231,7 +231,7 @@ def compare_settings(cfg_a: Config, cfg_b: Config, steps: int = 20, warmup: int 
         out[name] = {
             "median_s": med,
             "samples_per_s": setups[name].cfg.train.batch_size / med["total"],
-            "warmup_s": times[name + "_warmup_s"],
+            "warmup_s": warmup_s[name],
         }
     out["speedup_b_over_a"] = out["B"]["samples_per_s"] / out["A"]["samples_per_s"]
     return out

@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from bimapper.config import Config
 from bimapper.data.classes import CLASS_SETS, get_class_set
@@ -64,8 +65,6 @@ def _synthetic_maps(cfg: Config) -> Callable[[str], MapSource]:
 
 
 def _synthetic_check(cfg: Config, split: str) -> None:
-    from pathlib import Path
-
     from bimapper.synthetic.cache_info import check_cache
 
     if cfg.data.synthetic.cache:

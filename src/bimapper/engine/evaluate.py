@@ -128,7 +128,6 @@ def check_evaluation_overrides(trained: Config, cfg: Config, checkpoint: str | P
             )
 
 
-
 MODEL_LABELS = {
     "bimapper": "Bi-Mapper",
     "gv_only": "GV-only",

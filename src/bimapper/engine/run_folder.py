@@ -138,9 +138,7 @@ def check_resume(cfg: Config, resume: str | Path) -> dict[str, Any]:
     stored, now = copy.deepcopy(ckpt[CHECKPOINT_KEY]["config"]), to_data(cfg)
     for data in (stored, now):
         for *parents, leaf in _FREE_ON_RESUME:
-            section = data
-            for part in parents:
-                section = section.get(part, {}) if isinstance(section, dict) else {}
+            section = get_dotted(data, ".".join(parents))
             if isinstance(section, dict):
                 section.pop(leaf, None)
     for key in RESUME_KEYS:
@@ -174,14 +172,10 @@ def prepare_run_folder(
         raise RunFolderError(f"--out {run_dir} is a file, not a folder; choose a folder for the run")
     existing = [name for name in RUN_ENTRIES if (run_dir / name).exists()]
     resuming_here = resume is not None and _is_inside(Path(resume), run_dir)
-    if existing and not resuming_here and not has_checkpoint(run_dir):
-        # what a start that failed before its first checkpoint left (config.yaml, empty logs) is not a run
-        for name in existing:
-            target = run_dir / name
-            shutil.rmtree(target) if target.is_dir() else target.unlink()
-        existing = []
     if existing and not resuming_here:
-        if not force:
+        # a folder without a checkpoint holds no run: what a start that failed before its first one left
+        # (config.yaml, empty logs) is cleared as --force would
+        if not force and has_checkpoint(run_dir):
             how = f"resume it with --resume {run_dir / 'checkpoints' / 'last.ckpt'}, " if resume is None else ""
             raise RunFolderError(
                 f"run folder {run_dir} already holds a run ({', '.join(existing)}); {how}choose another --out, "
@@ -216,11 +210,11 @@ class AtomicCheckpointIO(TorchCheckpointIO):
         except OSError as exc:  # a full disk: one line naming the folder and its free space
             raise write_error(exc, path, "checkpoint") from None
         except RuntimeError as exc:  # torch's zip writer reports a failed write as a RuntimeError
-            if "No space left" in str(exc) or "write" in str(exc).lower():
-                raise write_error(
-                    OSError(errno.ENOSPC if "No space" in str(exc) else errno.EIO, _first_line(exc)), path, "checkpoint"
-                ) from None
-            raise
+            text = str(exc)
+            if "No space left" not in text and "write" not in text.lower():
+                raise
+            code = errno.ENOSPC if "No space" in text else errno.EIO
+            raise write_error(OSError(code, _first_line(exc)), path, "checkpoint") from None
         finally:
             tmp.unlink(missing_ok=True)
 

@@ -162,10 +162,11 @@ def sample_dir(root: str | Path, split: str, scene: int, frame: int) -> Path:
     return Path(root) / split / f"{scene:04d}" / f"{frame:03d}"
 
 
-def _image_path(folder: Path, name: str, ipm: bool = False) -> Path:
-    """Where camera ``name``'s image of a sample folder lives; never outside the folder."""
+def _image_name(name: str, ipm: bool = False) -> str:
+    """Camera ``name``'s image file within a sample folder; the name is checked to be a plain file
+    name, so reading stays inside the folder (writers also resolve the target with ``inside``)."""
     check_name(name, "camera name (it names the image file)")
-    return inside(folder, Path("ipm" if ipm else ".") / f"{name}.png", "synthetic-cache image")
+    return f"ipm/{name}.png" if ipm else f"{name}.png"
 
 
 def _write_png(path: Path, rgb: np.ndarray) -> None:
@@ -218,7 +219,7 @@ def write_sample(root: str | Path, sample: dict[str, Any]) -> Path:
         raise write_error(exc, folder / "sample.json", "sample folder") from None
     (folder / "sample.json").unlink(missing_ok=True)  # a sample being rewritten is incomplete until the end
     for i, name in enumerate(meta["camera_names"]):
-        _write_png(_image_path(folder, name), sample["images"][i])
+        _write_png(inside(folder, _image_name(name), "synthetic-cache image"), sample["images"][i])
     record = {
         "intrinsics": sample["intrinsics"].tolist(),
         "ego_T_cam": sample["ego_T_cam"].tolist(),
@@ -228,7 +229,7 @@ def write_sample(root: str | Path, sample: dict[str, Any]) -> Path:
     if "images_ipm" in sample:
         (folder / "ipm").mkdir(exist_ok=True)
         for i, name in enumerate(meta["camera_names"]):
-            _write_png(_image_path(folder, name, ipm=True), sample["images_ipm"][i])
+            _write_png(inside(folder, _image_name(name, ipm=True), "synthetic-cache image"), sample["images_ipm"][i])
         record["intrinsics_ipm"] = sample["intrinsics_ipm"].tolist()
     write_text_atomic(folder / "sample.json", json.dumps(record), "sample record")
     return folder
@@ -241,13 +242,13 @@ def _read_folder(
     record = read_json(path, "synthetic-cache sample record", _REPAIR)
     names = record["meta"]["camera_names"]
     sample = {
-        "images": np.stack([_read_png(_image_path(folder, n), size_hw) for n in names]),
+        "images": np.stack([_read_png(folder / _image_name(n), size_hw) for n in names]),
         "intrinsics": np.array(record["intrinsics"], np.float32),
         "ego_T_cam": np.array(record["ego_T_cam"], np.float32),
         "ego_pose": np.array(record["ego_pose"], np.float64),
     }
     if "intrinsics_ipm" in record:
-        sample["images_ipm"] = np.stack([_read_png(_image_path(folder, n, ipm=True), ipm_hw) for n in names])
+        sample["images_ipm"] = np.stack([_read_png(folder / _image_name(n, ipm=True), ipm_hw) for n in names])
         sample["intrinsics_ipm"] = np.array(record["intrinsics_ipm"], np.float32)
     sample["meta"] = record["meta"]
     return sample
