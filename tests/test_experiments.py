@@ -9,15 +9,18 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 
 from bimapper.cli import main
+from bimapper.config import config_from_dict
 from bimapper.engine.run_folder import RunFolderError
 from bimapper.errors import ConfigError
 from bimapper.experiments import load_experiment, report_experiment, run_experiment
 from bimapper.experiments.runner import _git_commit, run_lock
 from bimapper.experiments.spec import config_hash
-from bimapper.machine import cpu_model
+from bimapper.machine import cpu_model, host_fingerprint
 
 TINY = """base: tiny-cpu.yaml
 data:
@@ -57,6 +60,9 @@ def test_every_variant_and_seed_leaves_a_record(ran):
     assert record["metrics"]["model"] == "gv_only" and record["metrics"]["split"] == "val"
     assert len(record["config_hash"]) == 16 and record["wall_time_s"] > 0 and record["bimapper"]
     assert record["machine"]["cpu"] == cpu_model() and record["machine"]["threads"] >= 1 and record["machine"]["torch"]
+    assert record["machine"]["host"] == host_fingerprint() and record["machine"]["numpy"] == np.__version__
+    # the resolved config that ran: loading it gives the recorded hash back
+    assert config_hash(config_from_dict(yaml.safe_load(record["config"]))) == record["config_hash"]
     assert record["command"] == f"bimapper experiment run {root / 'tiny-table.yaml'} --only gv --seeds 1"
     assert lines[0].startswith("[1/4] tiny-table/bimapper seed 0: running (config ")
     assert "about" in lines[-2] and "min left" in lines[-2]  # the last run's ETA from the finished ones
@@ -303,9 +309,11 @@ def test_report_pairs_each_row_with_the_reference_seed_by_seed(tmp_path):
     mious = {"a": {0: 0.35, 1: 0.28, 2: 0.50}, "b": {0: 0.30, 1: 0.20}}  # b has no seed 2: two pairs
     _write_records(exp, tmp_path / "results", mious)
     text = report_experiment(exp, tmp_path / "results")[0].read_text()
-    assert "| variant | n | mIoU | vs b (pairs) | divider IoU |" in text
-    # a - b on seeds 0 and 1: +5.0 and +8.0 points -> 6.5 ± 2.1; a's own mIoU over its three seeds 37.7 ± 11.2
-    assert "| a | 3 | 37.7 ± 11.2 | +6.5 ± 2.1 (2) |" in text and "| b | 2 | 25.0 ± 7.1 | reference |" in text
+    assert "| variant | n | mIoU | vs b (pairs) | 95% t-interval, verdict | divider IoU |" in text
+    # a - b on seeds 0 and 1: +5.0 and +8.0 points -> 6.5 ± 2.1; a's own mIoU over its three seeds 37.7 ± 11.2;
+    # the interval: 6.5 ± t(0.975, 1) 12.706 * 2.121 / sqrt(2) = ± 19.06 -> [-12.6, +25.6], over the floor: open
+    assert "| a | 3 | 37.7 ± 11.2 | +6.5 ± 2.1 (2) | +6.5 [-12.6, +25.6] open: 5 seeds |" in text
+    assert "| b | 2 | 25.0 ± 7.1 | reference | - |" in text
     (tmp_path / "bad.yaml").write_text("base: tiny.yaml\nreference: c\nvariants: [{name: a}]\n")
     with pytest.raises(ConfigError, match=r"bad\.yaml\.reference: expected one of the variants \['a'\], got 'c'"):
         load_experiment(tmp_path / "bad.yaml")
@@ -323,10 +331,11 @@ def test_a_variants_own_reference_pairs_it_with_that_row(tmp_path):
     mious = {"a": {0: 0.20, 1: 0.30}, "a_lv": {0: 0.26, 1: 0.40}, "b": {0: 0.25, 1: 0.22}, "b_lv": {0: 0.24}}
     _write_records(exp, tmp_path / "results", mious)
     text = report_experiment(exp, tmp_path / "results")[0].read_text()
-    assert "| variant | n | mIoU | vs reference (pairs) | divider IoU |" in text
+    assert "| variant | n | mIoU | vs reference (pairs) | 95% t-interval, verdict | divider IoU |" in text
     # a_lv - a: +6.0 and +10.0 points -> +8.0 ± 2.8; b_lv - b on seed 0 only: -1.0
-    assert "| a | 2 | 25.0 ± 7.1 | reference |" in text and "| a_lv | 2 | 33.0 ± 9.9 | +8.0 ± 2.8 (2) vs a |" in text
-    assert "| b_lv | 1 | 24.0 | -1.0 (1) vs b |" in text and "| b | 2 | 23.5 ± 2.1 | reference |" in text
+    assert "| a | 2 | 25.0 ± 7.1 | reference | - |" in text
+    assert "| a_lv | 2 | 33.0 ± 9.9 | +8.0 ± 2.8 (2) vs a | +8.0 [-17.4, +33.4] open: 5 seeds |" in text
+    assert "| b_lv | 1 | 24.0 | -1.0 (1) vs b | -1.0 one seed |" in text and "| b | 2 | 23.5 ± 2.1 | reference | - |" in text
     (tmp_path / "bad.yaml").write_text("base: tiny.yaml\nvariants: [{name: a}, {name: c, reference: c}]\n")
     with pytest.raises(ConfigError, match=r"variants\[1\]\.reference \(c\): expected one of \['a'\], got 'c'"):
         load_experiment(tmp_path / "bad.yaml")

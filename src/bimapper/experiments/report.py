@@ -9,6 +9,7 @@ from typing import Any
 from bimapper.experiments.records import read_record
 from bimapper.experiments.runner import record_path
 from bimapper.experiments.spec import Experiment, config_hash
+from bimapper.experiments.stats import LEVEL, MACHINE_FLOOR, SEEDS_WHEN_OPEN, paired_verdict
 
 __all__ = ["collect", "report_experiment"]
 
@@ -42,14 +43,24 @@ def _stat(values: list[float], scale: float = 100.0, digits: int = 1) -> str:
     return f"{text} ± {statistics.stdev(values) * scale:.{digits}f}"
 
 
+def _diffs(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> list[float]:
+    """mIoU of ``rows`` minus ``ref`` on the seeds both have, in seed order of ``rows``."""
+    ref_miou = {r["seed"]: r["metrics"]["miou"] for r in ref}
+    return [r["metrics"]["miou"] - ref_miou[r["seed"]] for r in rows if r["seed"] in ref_miou]
+
+
 def _paired(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> str:
     """mIoU of ``rows`` minus ``ref`` on the seeds both have (points, mean ± std) and the number of pairs."""
-    ref_miou = {r["seed"]: r["metrics"]["miou"] for r in ref}
-    diffs = [r["metrics"]["miou"] - ref_miou[r["seed"]] for r in rows if r["seed"] in ref_miou]
+    diffs = _diffs(rows, ref)
     if not diffs:
         return "-"
     text = _stat(diffs)
     return f"{'' if text.startswith(('-', '0.0')) else '+'}{text} ({len(diffs)})"
+
+
+def _verdict(rows: list[dict[str, Any]], ref: list[dict[str, Any]]) -> str:
+    diffs = _diffs(rows, ref)
+    return paired_verdict(diffs).cell() if diffs else "-"
 
 
 def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple[Path, Path]:
@@ -66,7 +77,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     refs = {v.name: exp.reference_of(v) for v in exp.variants}
     own = any(v.reference for v in exp.variants)  # rows paired with different variants: name each row's
     label = "vs reference" if own else f"vs {ref}"
-    paired = [f"{label} (pairs)"] if ref or own else []
+    paired = [f"{label} (pairs)", f"{100 * LEVEL:.0f}% t-interval, verdict"] if ref or own else []
     whose = "that of the variant named after it (its reference)" if own else f"{ref}'s"
     head = ["variant", "n", "mIoU"] + paired + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
@@ -85,6 +96,15 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         )
         if paired
         else None,
+        (
+            f"`t-interval, verdict`: the {100 * LEVEL:.0f}% Student-t interval of that mean (sample std, ddof 1, "
+            f"n - 1 degrees of freedom) against the machine floor of {100 * MACHINE_FLOOR:.1f} points (one "
+            "configuration and seed measured on two machines): ahead / behind when the whole interval is beyond "
+            f"the floor, same when it is inside it, open when it touches it ({SEEDS_WHEN_OPEN} seeds are asked "
+            "for); docs/RESULTS.md, \"How a verdict is read\"."
+        )
+        if paired
+        else None,
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -95,10 +115,11 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         if paired:
             r = refs[v.name]
             if r is None:
-                cells.append("reference" if v.name in refs.values() else "-")
+                cells += ["reference" if v.name in refs.values() else "-", "-"]
             else:
                 cell = _paired(fresh[v.name], fresh[r])
                 cells.append(f"{cell} vs {r}" if own and cell != "-" else cell)
+                cells.append(_verdict(fresh[v.name], fresh[r]))
         if has_paper:
             cells.append(f"{v.paper['miou']:.1f}" if "miou" in v.paper else "-")
         cells += [_stat([m["iou"][i] for m in recs]) for i in scored]
@@ -112,6 +133,17 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     stale = [f"{name} seed {r['seed']}" for name, recs in rows.items() for r in recs if r["_stale"]]
     if stale:
         lines += ["", f"Left out, recorded under an older definition of the variant: {', '.join(stale)}."]
+    dirty = [f"{name} seed {r['seed']}" for name, recs in fresh.items() for r in recs if r.get("git_dirty")]
+    if dirty:
+        lines += [
+            "",
+            f"Recorded with uncommitted changes in the checkout (`git_dirty`): {', '.join(dirty)}. Before 7bb466f the "
+            "flag also counted edits to results/ and docs/ (a report rewritten while a run trained), so on older "
+            "records it does not by itself mean the code differed from the named commit.",
+        ]
+    machines = sorted({_machine(r) for recs in fresh.values() for r in recs})
+    if machines:
+        lines += ["", "Machines: " + "; ".join(machines) + "."]
     commits = sorted({str(r.get("git_commit"))[:10] for recs in fresh.values() for r in recs})
     lines += [
         "",
@@ -124,6 +156,15 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     md.write_text("\n".join(line for line in lines if line is not None) + "\n")
     png = _bar_chart(exp, fresh, folder / "report.png")
     return md, png
+
+
+def _machine(record: dict[str, Any]) -> str:
+    """One machine as the report names it: CPU, cores, host fingerprint (records before it: not recorded)."""
+    m = record.get("machine")
+    if not m:
+        return "not recorded (records before 2026-12-18)"
+    host = f", host {m['host']}" if m.get("host") else ""
+    return f"{m.get('cpu')} x {m.get('cores')}{host}, torch {m.get('torch')}"
 
 
 def _robustness_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> list[str]:

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from bimapper import __version__
-from bimapper.config import Config, load_config, with_absolute_paths, with_overrides
+from bimapper.config import Config, config_to_yaml, load_config, with_absolute_paths, with_overrides
 from bimapper.engine.evaluate import evaluate_checkpoint
 from bimapper.engine.module import read_checkpoint
 from bimapper.engine.prepare import prepare_ground_truth
@@ -223,6 +223,7 @@ def _run_one(
     workers: int,
     echo: Callable[[str], None],
 ) -> dict[str, Any]:
+    resolved = config_to_yaml(cfg)  # the variant's own config, the one ``wanted`` hashes
     cfg = _with_caches(cfg, runs)  # wanted: the hash of the variant's own config, before the caches
     run_dir = run_folder(runs, wanted, seed)
     start = time.perf_counter()
@@ -246,6 +247,7 @@ def _run_one(
         "git_commit": commit,
         "git_dirty": dirty,
         "machine": describe_machine(),
+        "config": resolved,
         "wall_time_s": round(time.perf_counter() - start, 1),
         "train_time_s": round(trained - start, 1),
         "command": f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}",
