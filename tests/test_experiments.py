@@ -335,7 +335,8 @@ def test_a_variants_own_reference_pairs_it_with_that_row(tmp_path):
     # a_lv - a: +6.0 and +10.0 points -> +8.0 ± 2.8; b_lv - b on seed 0 only: -1.0
     assert "| a | 2 | 25.0 ± 7.1 | reference | - |" in text
     assert "| a_lv | 2 | 33.0 ± 9.9 | +8.0 ± 2.8 (2) vs a | +8.0 [-17.4, +33.4] open: 5 seeds |" in text
-    assert "| b_lv | 1 | 24.0 | -1.0 (1) vs b | -1.0 one seed |" in text and "| b | 2 | 23.5 ± 2.1 | reference | - |" in text
+    assert "| b_lv | 1 | 24.0 | -1.0 (1) vs b | -1.0 one seed |" in text
+    assert "| b | 2 | 23.5 ± 2.1 | reference | - |" in text
     (tmp_path / "bad.yaml").write_text("base: tiny.yaml\nvariants: [{name: a}, {name: c, reference: c}]\n")
     with pytest.raises(ConfigError, match=r"variants\[1\]\.reference \(c\): expected one of \['a'\], got 'c'"):
         load_experiment(tmp_path / "bad.yaml")

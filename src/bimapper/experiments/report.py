@@ -101,7 +101,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
             f"n - 1 degrees of freedom) against the machine floor of {100 * MACHINE_FLOOR:.1f} points (one "
             "configuration and seed measured on two machines): ahead / behind when the whole interval is beyond "
             f"the floor, same when it is inside it, open when it touches it ({SEEDS_WHEN_OPEN} seeds are asked "
-            "for); docs/RESULTS.md, \"How a verdict is read\"."
+            'for); docs/RESULTS.md, "How a verdict is read".'
         )
         if paired
         else None,

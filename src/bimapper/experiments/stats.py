@@ -46,7 +46,8 @@ class PairedVerdict:
         """``+1.2 [-0.3, +2.7] open`` in points (the interval omitted for one seed)."""
         if self.low is None or self.high is None:
             return f"{_signed(self.mean * scale)} {self.verdict}"
-        return f"{_signed(self.mean * scale)} [{_signed(self.low * scale)}, {_signed(self.high * scale)}] {self.verdict}"
+        low, high = _signed(self.low * scale), _signed(self.high * scale)
+        return f"{_signed(self.mean * scale)} [{low}, {high}] {self.verdict}"
 
 
 def _signed(value: float) -> str:
