@@ -89,10 +89,15 @@ def _synthetic(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     torch.set_num_threads(1)
     figures = time_synthetic(cfg, samples=opt.repeats, warmup=max(opt.warmup, 1))
     h, w = cfg.data.image_size_hw
+    realism = cfg.data.synthetic.realism
+    world = "realistic" if realism.any() else "flat"
+    if realism.any() and not all(getattr(realism, k) for k in realism.SWITCHES):
+        world += f" ({', '.join(k for k in realism.SWITCHES if getattr(realism, k))})"
     text = (
-        f"synthetic world, rig {cfg.data.rig}, {w} x {h} px, supersample {cfg.data.synthetic.supersample}, one core: "
-        f"{figures['sample_s'] * 1e3:.1f} ms per sample (median of {opt.repeats}), "
-        f"{figures['samples_per_s']:.1f} samples/s"
+        f"synthetic world ({world}), rig {cfg.data.rig}, {w} x {h} px, supersample {cfg.data.synthetic.supersample}, "
+        f"one core: {figures['sample_s'] * 1e3:.1f} ms per sample (median of {opt.repeats}), "
+        f"{figures['samples_per_s']:.1f} samples/s; mean {figures['mean_sample_s'] * 1e3:.1f} ms, "
+        f"{figures['mean_samples_per_s']:.1f} samples/s (with the ground-texture rebuilds)"
     )
     return text, {"image_size_hw": [h, w], **figures}
 

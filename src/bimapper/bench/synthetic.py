@@ -14,7 +14,9 @@ __all__ = ["time_synthetic"]
 
 
 def time_synthetic(cfg: Config, samples: int = 10, warmup: int = 1) -> dict[str, float]:
-    """Median seconds per sample for ``samples`` consecutive frames of train scene 0, on one core."""
+    """Median and mean seconds per sample for ``samples`` consecutive frames of train scenes 1+ (after
+    ``warmup`` frames of scene 0), on one core. The mean includes the ground-texture rebuilds (every
+    frame or two), so its rate is the throughput of rendering a cache."""
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
@@ -28,5 +30,5 @@ def time_synthetic(cfg: Config, samples: int = 10, warmup: int = 1) -> dict[str,
             times.append(time.perf_counter() - start)
     finally:
         cv2.setNumThreads(threads)
-    median = statistics.median(times)
-    return {"sample_s": median, "samples_per_s": 1.0 / median}
+    median, mean = statistics.median(times), statistics.fmean(times)
+    return {"sample_s": median, "samples_per_s": 1.0 / median, "mean_sample_s": mean, "mean_samples_per_s": 1.0 / mean}

@@ -19,6 +19,7 @@ __all__ = [
     "AMLConfig",
     "Cam2BEVConfig",
     "ASLConfig",
+    "RealismConfig",
     "AugmentConfig",
     "CamPlaneConfig",
     "Config",
@@ -149,6 +150,57 @@ class RigRandomizationConfig:
 
 
 @dataclass
+class RealismConfig:
+    """What real roads have and the flat synthetic world lacks (docs/synthetic.md, "The realistic world"),
+    each a switch; all off is today's world (its caches and records stay valid); preset
+    ``synthetic-real`` turns every one on.
+
+    ``terrain``: a smooth height field per town (grades up to ``max_grade``, crests and sags, roads
+    crowned with ``crossfall`` to each side, junctions blended); rays meet it exactly, objects stand
+    on it, the ego body follows it (pitch and roll in ``ego_pose``). ``shadows``: boxes cast shadows
+    from the scene's sun on the ground and on each other. ``surface``: faded and partly missing
+    paint, patched asphalt, tyre marks, manhole covers, wet patches. ``weather``: per scene clear,
+    overcast, rain, dusk or night (street lights, headlights, sensor noise). ``traffic``:
+    ``traffic_factor`` times the vehicles and pedestrians on and near the crossings. ``dynamics``:
+    a varying speed with body pitch under braking / acceleration (``max_pitch_deg``) and roll in turns.
+    """
+
+    terrain: bool = False
+    shadows: bool = False
+    surface: bool = False
+    weather: bool = False
+    traffic: bool = False
+    dynamics: bool = False
+    max_grade: float = 0.08
+    crossfall: float = 0.02
+    traffic_factor: float = 2.5
+    max_pitch_deg: float = 1.5
+
+    SWITCHES = ("terrain", "shadows", "surface", "weather", "traffic", "dynamics")
+
+    def any(self) -> bool:
+        return any(getattr(self, k) for k in self.SWITCHES)
+
+    def settings(self) -> dict:
+        """What changes a rendered sample (recorded in the render cache when any switch is on)."""
+        return {
+            k: getattr(self, k) for k in (*self.SWITCHES, "max_grade", "crossfall", "traffic_factor", "max_pitch_deg")
+        }
+
+    def validate(self, key: str) -> None:
+        if not 0 <= self.max_grade <= 0.2 or not 0 <= self.crossfall <= 0.06:
+            raise ConfigError(
+                f"{key}: max_grade within [0, 0.2] and crossfall within [0, 0.06], got "
+                f"{self.max_grade} and {self.crossfall}"
+            )
+        if not 1 <= self.traffic_factor <= 5 or not 0 <= self.max_pitch_deg <= 5:
+            raise ConfigError(
+                f"{key}: traffic_factor within [1, 5] and max_pitch_deg within [0, 5], got "
+                f"{self.traffic_factor} and {self.max_pitch_deg}"
+            )
+
+
+@dataclass
 class SyntheticConfig:
     """The synthetic world (docs/synthetic.md): splits by town, scenes of ``frames`` keyframes at 2 Hz."""
 
@@ -161,6 +213,7 @@ class SyntheticConfig:
     ipm_size_hw: tuple[int, int] | None = None  # also render higher-resolution IPM source images
     cache: str | None = None  # a folder written by `bimapper synth`; samples are read from it when present
     rig_randomization: RigRandomizationConfig = field(default_factory=RigRandomizationConfig)
+    realism: RealismConfig = field(default_factory=RealismConfig)
 
     def validate(self, key: str) -> None:
         for name in ("towns", "scenes"):

@@ -2,7 +2,8 @@
 the dataset that serves them in the batch schema (docs/synthetic.md)."""
 
 from bimapper.synthetic.dataset import SyntheticDataset, read_sample, render_sample, synthetic_map, write_sample
-from bimapper.synthetic.render import Lighting, RenderConfig, Renderer
+from bimapper.synthetic.lighting import Lighting
+from bimapper.synthetic.render import RenderConfig, Renderer
 from bimapper.synthetic.scene import SceneConfig, make_scene
 from bimapper.synthetic.town import TownConfig, generate_town
 

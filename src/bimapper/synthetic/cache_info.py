@@ -36,6 +36,8 @@ def render_settings(cfg: Config, split: str) -> dict:
     rr = sc.rig_randomization
     if rr.enabled and split in rr.splits:  # absent when off, so caches written before it stay valid
         settings["rig_randomization"] = [list(r) for r in rr.ranges()]
+    if sc.realism.any():  # likewise absent in today's (flat) world
+        settings["realism"] = sc.realism.settings()
     return settings
 
 

@@ -30,19 +30,23 @@ import torch
 from torch.utils.data import Dataset
 
 from bimapper.config import Config
+from bimapper.config.schema import RealismConfig
 from bimapper.data.images import read_rgb
 from bimapper.errors import BimapperError, ConfigError, DatasetError
 from bimapper.files import check_name, inside, read_json, write_error, write_text_atomic
 from bimapper.maps import MapSource
 from bimapper.rigs import Rig, load_rig
 from bimapper.synthetic.cache_info import check_cache
-from bimapper.synthetic.render import Lighting, RenderConfig, Renderer
+from bimapper.synthetic.lighting import Lighting
+from bimapper.synthetic.render import RenderConfig, Renderer
 from bimapper.synthetic.scene import Scene, SceneConfig, make_scene
 from bimapper.synthetic.town import Town, generate_town, seed_for, town_map_id
+from bimapper.synthetic.world import World, make_world
 
 __all__ = [
     "SyntheticDataset",
     "cached_town",
+    "cached_world",
     "synthetic_map",
     "town_of_scene",
     "render_sample",
@@ -72,6 +76,20 @@ def synthetic_map(map_id: str) -> MapSource:
     return cached_town(int(match[1]), match[2], int(match[3])).map
 
 
+@functools.lru_cache(maxsize=8)
+def cached_world(seed: int, split: str, index: int, realism: tuple) -> World | None:
+    """The realistic layers of town ``index`` (``realism``: sorted items of
+    :meth:`RealismConfig.settings`); ``None`` when every switch is off (the flat world)."""
+    settings = dict(realism)
+    if not any(settings.get(k) for k in RealismConfig.SWITCHES):
+        return None
+    return make_world(cached_town(seed, split, index), seed, split, index, realism)
+
+
+def _realism(cfg: Config) -> tuple:
+    return tuple(sorted(cfg.data.synthetic.realism.settings().items()))
+
+
 @functools.lru_cache(maxsize=64)
 def _scene(
     seed: int,
@@ -83,6 +101,7 @@ def _scene(
     jitter: bool,
     body: bool,
     rig_ranges: tuple[tuple[str, float, float], ...] = (),
+    realism: tuple = (),
 ) -> Scene:
     cfg = SceneConfig(frames=frames, rig_ranges=rig_ranges)
     if not jitter:
@@ -92,7 +111,13 @@ def _scene(
     if not body:
         cfg = replace(cfg, body_pitch_deg=0.0, body_roll_deg=0.0)
     index = scene % towns
-    return make_scene(cached_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg)
+    settings = dict(realism)
+    world = cached_world(seed, split, index, realism) if realism else None
+    terrain = world.terrain if world is not None else None
+    pitch = settings["max_pitch_deg"] if settings.get("dynamics") else None
+    return make_scene(
+        cached_town(seed, split, index), index, load_rig(rig_name), seed, split, scene, cfg, terrain, pitch
+    )
 
 
 def scene_of(cfg: Config, split: str, scene: int) -> Scene:
@@ -102,8 +127,18 @@ def scene_of(cfg: Config, split: str, scene: int) -> Scene:
         raise ConfigError(f"data.synthetic.towns: no split '{split}'; splits: {', '.join(sc.towns)}")
     rr = sc.rig_randomization
     ranges = rr.ranges() if rr.enabled and split in rr.splits else ()
+    realism = _realism(cfg) if sc.realism.any() else ()  # () keeps the flat world's cache keys
     return _scene(
-        cfg.seed, split, scene, sc.towns[split], cfg.data.rig, sc.frames, sc.calibration_jitter, sc.body_motion, ranges
+        cfg.seed,
+        split,
+        scene,
+        sc.towns[split],
+        cfg.data.rig,
+        sc.frames,
+        sc.calibration_jitter,
+        sc.body_motion,
+        ranges,
+        realism,
     )
 
 
@@ -137,10 +172,13 @@ def render_sample(cfg: Config, split: str, scene: int, frame: int) -> dict[str, 
     sample = sample_geometry(cfg, split, scene, frame)
     sc = scene_of(cfg, split, scene)
     seed = cfg.seed
+    realism = cfg.data.synthetic.realism
+    world = cached_world(seed, split, sc.town_index, _realism(cfg)) if realism.any() else None
     renderer = Renderer(
-        cached_town(seed, split, sc.town_index), RenderConfig(supersample=cfg.data.synthetic.supersample)
+        cached_town(seed, split, sc.town_index), RenderConfig(supersample=cfg.data.synthetic.supersample), world
     )
-    light = Lighting.random(np.random.default_rng(seed_for("light", seed, split, scene)))
+    light_rng = np.random.default_rng(seed_for("light", seed, split, scene))
+    light = Lighting.weathered(light_rng) if realism.weather else Lighting.random(light_rng)
     pose, t = sample["ego_pose"], float(sc.times[frame])
     rig = sc.rig.resized(cfg.data.image_size_hw)
     out = renderer.render(pose, rig, t, light, noise_seed=seed_for("noise", seed, split, scene, frame))

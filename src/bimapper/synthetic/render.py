@@ -29,7 +29,12 @@ import shapely
 from shapely.geometry import Polygon, box
 
 from bimapper.rigs import Rig
+from bimapper.synthetic.lighting import Lighting, fog, shade, wet_sheen
+from bimapper.synthetic.points import remap_points
+from bimapper.synthetic.shadows import ShadowMap
+from bimapper.synthetic.surface import draw_worn_road, grain
 from bimapper.synthetic.town import Box3D, Town
+from bimapper.synthetic.world import World
 
 __all__ = ["RenderConfig", "Lighting", "Renderer", "SEMANTIC_PALETTE", "polygon_contours"]
 
@@ -44,6 +49,7 @@ SEMANTIC_PALETTE = {
     "sky": (70, 130, 180),
     "car": (0, 0, 142),
     "truck": (0, 0, 70),
+    "person": (255, 0, 0),  # Cam2BEV's person (its 3-class mapping: static)
 }
 _SEM_NAMES = list(SEMANTIC_PALETTE)
 _SEM_RGB = np.array(list(SEMANTIC_PALETTE.values()), np.uint8)
@@ -55,6 +61,7 @@ _KIND_SEM = {
     "pole": _SEM["pole"],
     "tree_trunk": _SEM["vegetation"],
     "tree_crown": _SEM["vegetation"],
+    "pedestrian": _SEM["person"],
 }
 
 # ground texture colours (RGB, before lighting) and their semantic class
@@ -69,6 +76,7 @@ _TERRAIN, _WALKWAY, _ROAD, _CURB, _WHITE, _YELLOW = (
 # faces of a box: indices into its 8 corners (bottom 0-3 counter-clockwise, top 4-7), outward order
 _FACES = np.array([[0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7], [4, 5, 6, 7]])
 _NEAR = 0.05
+_CLEAR_DAY = Lighting()
 
 
 @dataclass(frozen=True)
@@ -87,32 +95,19 @@ class RenderConfig:
     box_range_m: float = 120.0  # objects farther than this from the ego are not drawn
 
 
-@dataclass(frozen=True)
-class Lighting:
-    sun: tuple[float, float, float] = (0.4, 0.3, 0.866)  # unit vector towards the sun (world)
-    exposure: float = 1.0
-    tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    sky_horizon: tuple[int, int, int] = (200, 215, 230)
-    sky_zenith: tuple[int, int, int] = (90, 140, 210)
-
-    @classmethod
-    def random(cls, rng: np.random.Generator) -> Lighting:
-        az, el = rng.uniform(0, 2 * math.pi), rng.uniform(math.radians(25), math.radians(70))
-        sun = (math.cos(az) * math.cos(el), math.sin(az) * math.cos(el), math.sin(el))
-        tint = tuple(float(v) for v in 1 + rng.normal(0, 0.04, 3))
-        return cls(sun, float(rng.uniform(0.8, 1.15)), tint)  # type: ignore[arg-type]
-
-
 def polygon_contours(geoms, to_pixel) -> list[np.ndarray]:
     """The rings of (multi)polygons as ``cv2.fillPoly`` contours with 4 fractional bits (``shift=4``).
 
     ``to_pixel`` maps ``(P, 2)`` coordinates to pixel coordinates (pixel centres at integers).
     Exterior and interior rings are all returned, so OpenCV's even-odd fill honours the holes.
     """
-    geoms = [g for g in geoms if g is not None and not g.is_empty]
-    if not geoms:
+    arr = np.array([g for g in geoms if g is not None], dtype=object)
+    if arr.size == 0:
         return []
-    parts = shapely.get_parts(np.array(geoms, dtype=object))
+    arr = arr[~shapely.is_empty(arr)]
+    if arr.size == 0:
+        return []
+    parts = shapely.get_parts(arr)
     rings = shapely.get_rings(parts[shapely.get_type_id(parts) == 3])  # polygons only
     if rings.size == 0:
         return []
@@ -123,7 +118,9 @@ def polygon_contours(geoms, to_pixel) -> list[np.ndarray]:
 class _Clipmap:
     """Ground colour and semantic class textures around a centre, at one resolution."""
 
-    def __init__(self, town: Town, centre: tuple[float, float], res: float, half: float, aa: bool) -> None:
+    road_class, road_rgb = _SEM["road"], _ROAD
+
+    def __init__(self, town: Town, centre: tuple[float, float], res: float, half: float, aa: bool, wear=None) -> None:
         self.res = res
         n = int(math.ceil(2 * half / res))
         self.x0 = math.floor((centre[0] - half) / res) * res
@@ -140,14 +137,20 @@ class _Clipmap:
         self._fill(colour, label, [road], _ROAD, _SEM["road"], line)
         curb = town.curbs_in(region)
         self._fill(colour, None, curb, _CURB, 0, line)
+        self.colour, self.label, self.wet = colour, label, None
+        if wear is not None:  # realism.surface: worn paint, patches, tracks, manholes, puddles
+            self.wet = draw_worn_road(self, wear, region, line, self._contours)
+            return
         white, yellow = town.paint_in(region)
         self._fill(colour, None, yellow, _YELLOW, 0, line)
         self._fill(colour, None, white, _WHITE, 0, line)
-        self.colour, self.label = colour, label
+
+    def _contours(self, geoms) -> list[np.ndarray]:
+        return polygon_contours(geoms, lambda xy: (xy - (self.x0, self.y0)) / self.res - 0.5)
 
     def _fill(self, colour, label, geoms, rgb, cls, line) -> None:
         """Fill polygons (holes honoured: OpenCV fills rings even-odd) into the colour and label images."""
-        contours = polygon_contours(geoms, lambda xy: (xy - (self.x0, self.y0)) / self.res - 0.5)
+        contours = self._contours(geoms)
         if not contours:
             return
         cv2.fillPoly(colour, contours, rgb, lineType=line, shift=4)
@@ -158,9 +161,15 @@ class _Clipmap:
         """Bilinear colour ``(M, 3)`` and nearest class ``(M,)`` at world points."""
         mx = ((x - self.x0) / self.res - 0.5).astype(np.float32)
         my = ((y - self.y0) / self.res - 0.5).astype(np.float32)
-        return _remap_points(self.colour, mx, my, cv2.INTER_LINEAR), _remap_points(
-            self.label, mx, my, cv2.INTER_NEAREST
-        )
+        return remap_points(self.colour, mx, my, cv2.INTER_LINEAR), remap_points(self.label, mx, my, cv2.INTER_NEAREST)
+
+    def wetness(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Bilinear wetness in [0, 1] ``(M,)`` at world points (0 without worn surfaces)."""
+        if self.wet is None:
+            return np.zeros(np.size(x), np.float32)
+        mx = ((x - self.x0) / self.res - 0.5).astype(np.float32)
+        my = ((y - self.y0) / self.res - 0.5).astype(np.float32)
+        return remap_points(self.wet, mx, my, cv2.INTER_LINEAR).astype(np.float32) / 255.0
 
     def contains(self, x: np.ndarray, y: np.ndarray, margin: float) -> np.ndarray:
         span = self.size * self.res
@@ -170,17 +179,6 @@ class _Clipmap:
             & (y > self.y0 + margin)
             & (y < self.y0 + span - margin)
         )
-
-
-def _remap_points(image: np.ndarray, mx: np.ndarray, my: np.ndarray, interp: int) -> np.ndarray:
-    """``cv2.remap`` at scattered points (OpenCV maps must be under 32767 wide: fold into rows)."""
-    m, width = mx.size, 4096
-    rows = -(-m // width)
-    pad = rows * width - m
-    fx = np.pad(mx, (0, pad)).reshape(rows, width)
-    fy = np.pad(my, (0, pad)).reshape(rows, width)
-    out = cv2.remap(image, fx, fy, interp, borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(rows * width, *image.shape[2:])[:m]
 
 
 def _box_corners(boxes: list[Box3D]) -> np.ndarray:
@@ -219,8 +217,10 @@ _CLIPMAPS: dict = {}
 class Renderer:
     """Renders a town's frames for any rig and image size (see the module docstring)."""
 
-    def __init__(self, town: Town, cfg: RenderConfig = RenderConfig()) -> None:
-        self.town, self.cfg = town, cfg
+    def __init__(self, town: Town, cfg: RenderConfig = RenderConfig(), world: World | None = None) -> None:
+        """``world``: the realistic world's layers of ``town`` (terrain, wear, traffic, lamps, shadows);
+        ``None`` renders the flat world exactly as before."""
+        self.town, self.cfg, self.world = town, cfg, world
 
     def _clipmap(self, level: int, ego_xy: tuple[float, float]) -> _Clipmap:
         """Level ``level`` of the ground texture around the ego. Its centre is snapped to a grid of a
@@ -229,12 +229,13 @@ class Renderer:
         res, half = self.cfg.levels[level]
         step = half / 4
         centre = (round(ego_xy[0] / step) * step, round(ego_xy[1] / step) * step)
-        key = (id(self.town), level, res, half, centre)
+        wear = self.world.wear if self.world is not None else None
+        key = (id(self.town), level, res, half, centre, id(wear))
         hit = _CLIPMAPS.get(key)
-        if hit is None or hit[0] is not self.town:
+        if hit is None or hit[0] is not self.town or hit[2] is not wear:
             while len(_CLIPMAPS) >= _CLIPMAP_CACHE_SIZE:
                 _CLIPMAPS.pop(next(iter(_CLIPMAPS)))
-            hit = (self.town, _Clipmap(self.town, centre, res, half + step, aa=True))
+            hit = (self.town, _Clipmap(self.town, centre, res, half + step, aa=True, wear=wear), wear)
             _CLIPMAPS[key] = hit
         return hit[1]
 
@@ -243,7 +244,7 @@ class Renderer:
         global_T_ego: np.ndarray,
         rig: Rig,
         t: float = 0.0,
-        lighting: Lighting = Lighting(),
+        lighting: Lighting = _CLEAR_DAY,
         noise_seed: int = 0,
         semantic: bool = False,
         depth: bool = False,
@@ -255,10 +256,18 @@ class Renderer:
         """
         ego_xy = (float(global_T_ego[0, 3]), float(global_T_ego[1, 3]))
         maps = [self._clipmap(i, ego_xy) for i in range(len(self.cfg.levels))]
-        boxes = [
-            b for b in self.town.boxes_at(t) if math.hypot(b.x - ego_xy[0], b.y - ego_xy[1]) < self.cfg.box_range_m
-        ]
+        source = self.town.boxes_at(t) if self.world is None else self.world.boxes_at(t)
+        boxes = [b for b in source if math.hypot(b.x - ego_xy[0], b.y - ego_xy[1]) < self.cfg.box_range_m]
+        if self.world is not None:  # nothing moving drives through the ego car (denser traffic)
+            boxes = [b for b in boxes if b.kind not in _MOVERS or not _on_ego(b, global_T_ego)]
         corners = _box_corners(boxes) if boxes else np.zeros((0, 8, 3))
+        frame = None
+        if self.world is not None:
+            shadow = None
+            if self.world.shadows and lighting.casts_shadows and boxes:
+                z = float(global_T_ego[2, 3])
+                shadow = ShadowMap(corners, lighting.sun, ego_xy, 80.0, (z - 10.0, z + 25.0))
+            frame = {"shadow": shadow, "pose": global_T_ego, "kinds": np.array([b.kind for b in boxes])}
         box_rgb = np.array([b.colour for b in boxes], np.float32).reshape(-1, 3)
         box_sem = np.array([_KIND_SEM[b.kind] for b in boxes], np.uint8)
         out: dict[str, list] = {"images": [], "semantic": [], "depth": []}
@@ -273,9 +282,11 @@ class Renderer:
                 lighting,
                 semantic,
                 depth,
+                frame,
             )
-            if self.cfg.noise_std > 0:
-                rgb = rgb + self.cfg.noise_std * rng.standard_normal(rgb.shape, dtype=np.float32)
+            noise = self.cfg.noise_std if self.world is None or lighting.noise_std is None else lighting.noise_std
+            if noise > 0:
+                rgb = rgb + noise * rng.standard_normal(rgb.shape, dtype=np.float32)
             out["images"].append(np.clip(rgb + 0.5, 0, 255).astype(np.uint8))
             out["semantic"].append(sem)
             out["depth"].append(dep)
@@ -286,7 +297,7 @@ class Renderer:
             result["depth"] = np.stack(out["depth"])
         return result
 
-    def _camera(self, global_T_cam, k, size_hw, maps, boxes, light, want_sem, want_depth):
+    def _camera(self, global_T_cam, k, size_hw, maps, boxes, light, want_sem, want_depth, frame=None):
         ss = self.cfg.supersample
         h, w = size_hw[0] * ss, size_hw[1] * ss
         # pixel-centre rays of the supersampled image, in source-pixel units
@@ -308,36 +319,28 @@ class Renderer:
         elev = np.clip(dz / np.sqrt(dx * dx + dy * dy + dz * dz), 0, 1)[:, None]
         colour[:] = (1 - elev) * np.array(light.sky_horizon, np.float32) + elev * np.array(light.sky_zenith, np.float32)
 
-        # ground, on the compressed set of rays that point down
-        gi = np.flatnonzero(dz < -1e-6)
-        gdz = dz[gi]
-        tg = (-origin[2] / gdz).astype(np.float32)
-        depth[gi] = tg
-        gx, gy = origin[0] + dx[gi] * tg, origin[1] + dy[gi] * tg
-        ray_len = np.sqrt(xn[gi] ** 2 + yn[gi] ** 2 + 1)
-        # ground footprint of a pixel: dist / f across the ray, elongated by 1 / sin(grazing angle) along
-        # it; the mip level uses their geometric mean (isotropic filtering between blur and aliasing)
-        footprint = tg * ray_len / (k[0, 0] * ss) * np.sqrt(ray_len / -gdz)
-        ground_rgb = np.empty((gi.size, 3), np.float32)
-        ground_rgb[:] = _TERRAIN  # beyond the coarsest level
-        ground_sem = np.full(gi.size, _SEM["terrain"], np.uint8)
-        todo = np.flatnonzero(maps[-1].contains(gx, gy, 1.0))
-        for i, m in enumerate(maps):
-            if todo.size == 0:
-                break
-            pick = m.contains(gx[todo], gy[todo], 1.0)
-            if i + 1 < len(maps):
-                pick &= footprint[todo] < m.res * 1.2  # the finest level whose texels are not smaller than the pixel
-            idx = todo[pick]
-            if idx.size:
-                ground_rgb[idx], ground_sem[idx] = m.lookup(gx[idx], gy[idx])
-            todo = todo[~pick]
-        colour[gi] = ground_rgb * (0.55 + 0.45 * max(light.sun[2], 0.0))
-        sem[gi] = ground_sem
+        if self.world is None:  # the flat world, exactly as before
+            # ground, on the compressed set of rays that point down
+            gi = np.flatnonzero(dz < -1e-6)
+            gdz = dz[gi]
+            tg = (-origin[2] / gdz).astype(np.float32)
+            depth[gi] = tg
+            gx, gy = origin[0] + dx[gi] * tg, origin[1] + dy[gi] * tg
+            ray_len = np.sqrt(xn[gi] ** 2 + yn[gi] ** 2 + 1)
+            # ground footprint of a pixel: dist / f across the ray, elongated by 1 / sin(grazing angle) along
+            # it; the mip level uses their geometric mean (isotropic filtering between blur and aliasing)
+            footprint = tg * ray_len / (k[0, 0] * ss) * np.sqrt(ray_len / -gdz)
+            ground_rgb, ground_sem, _ = _texture(maps, gx, gy, footprint)
+            colour[gi] = ground_rgb * (0.55 + 0.45 * max(light.sun[2], 0.0))
+            sem[gi] = ground_sem
+        else:
+            self._ground(
+                origin, np.stack([dx, dy, dz], 1), xn, yn, k[0, 0] * ss, maps, light, frame, depth, colour, sem
+            )
 
         # objects: a face-id buffer drawn far to near, then exact depth per pixel from the face plane
         if len(boxes[0]):
-            self._draw_boxes(global_T_cam, k, ss, (h, w), boxes, light, xn, yn, depth, colour, sem)
+            self._draw_boxes(global_T_cam, k, ss, (h, w), boxes, light, xn, yn, depth, colour, sem, frame)
 
         colour *= light.exposure * np.array(light.tint, np.float32)
         img = colour.reshape(h, w, 3)
@@ -351,7 +354,48 @@ class Renderer:
             dep = dep.astype(np.float32)
         return img, sem_img, dep
 
-    def _draw_boxes(self, global_T_cam, k, ss, hw, boxes, light, xn, yn, depth, colour, sem) -> None:
+    def _ground(self, origin, d, xn, yn, focal, maps, light, frame, depth, colour, sem) -> None:
+        """The realistic world's ground: rays meet the terrain (or z = 0 without one), textures with
+        wear, sun with cast shadows, lamps and headlights, wet sheen and haze (module docstrings of
+        terrain, surface, lighting, shadows)."""
+        terrain = self.world.terrain
+        if terrain is None:
+            gi = np.flatnonzero(d[:, 2] < -1e-6)
+            tg = -origin[2] / d[gi, 2]
+        else:
+            t, hit = terrain.intersect(origin, d, t_max=300.0)
+            # rays down towards a horizon beyond 300 m: the distant ground at the end of their range
+            far = ~hit & (d[:, 2] < -1e-6)
+            t[far], hit = 300.0, hit | far
+            gi = np.flatnonzero(hit)
+            tg = t[gi]
+        rays = d[gi].astype(np.float64)
+        points = origin[None] + tg[:, None] * rays
+        if terrain is None:
+            normals = np.tile([0.0, 0.0, 1.0], (gi.size, 1))
+        else:
+            _, hx, hy = terrain.sample(points[:, 0], points[:, 1])
+            normals = terrain.normals(hx, hy)
+        depth[gi] = tg
+        ray_len = np.sqrt(xn[gi] ** 2 + yn[gi] ** 2 + 1).astype(np.float64)
+        cos_inc = np.abs(np.einsum("mc,mc->m", rays, normals)) / ray_len
+        footprint = (tg * ray_len / focal * np.sqrt(1 / np.maximum(cos_inc, 1e-3))).astype(np.float32)
+        albedo, ground_sem, puddle = _texture(maps, points[:, 0], points[:, 1], footprint)
+        if self.world.wear is not None:
+            road = np.flatnonzero(ground_sem == _SEM["road"])
+            albedo[road] *= grain(points[road, 0], points[road, 1], footprint[road], self.world.wear.noise_seed)[
+                :, None
+            ]
+        lit = frame["shadow"].lit(points) if frame["shadow"] is not None else np.ones(gi.size, np.float32)
+        rgb = shade(albedo, points, normals, lit, light, self.world.lamps, frame["pose"], box=False)
+        wet = np.where(ground_sem == _SEM["road"], np.clip(light.wet + puddle * (0.6 + 0.4 * light.wet), 0, 1), 0)
+        some = np.flatnonzero(wet > 0.01)
+        if some.size:
+            rgb[some] = wet_sheen(rgb[some], rays[some], normals[some], wet[some].astype(np.float32), light)
+        colour[gi] = fog(rgb, tg * ray_len, light)
+        sem[gi] = ground_sem
+
+    def _draw_boxes(self, global_T_cam, k, ss, hw, boxes, light, xn, yn, depth, colour, sem, frame=None) -> None:
         h, w = hw
         corners, box_rgb, box_sem = boxes
         cam_T_global = np.linalg.inv(global_T_cam)
@@ -415,9 +459,55 @@ class Renderer:
         hit, face, z = hit[front], face[front], z[front]
         depth[hit] = z
         world_n = n[front] @ global_T_cam[:3, :3].T
-        lambert = np.clip(world_n @ np.array(light.sun), 0, 1)
-        colour[hit] = box_rgb[bi[face]] * (0.45 + 0.55 * lambert)[:, None]
+        if frame is None:  # the flat world
+            lambert = np.clip(world_n @ np.array(light.sun), 0, 1)
+            colour[hit] = box_rgb[bi[face]] * (0.45 + 0.55 * lambert)[:, None]
+        else:
+            rays = np.stack([xn[hit], yn[hit], np.ones(hit.size, np.float32)], 1).astype(np.float64)
+            points = global_T_cam[:3, 3] + (z[:, None] * rays) @ global_T_cam[:3, :3].T
+            lit = frame["shadow"].lit(points) if frame["shadow"] is not None else np.ones(hit.size, np.float32)
+            rgb = shade(box_rgb[bi[face]], points, world_n, lit, light, self.world.lamps, frame["pose"], box=True)
+            if light.headlights > 0:  # vehicles' own lights: front faces white, rear faces red
+                kind = frame["kinds"][bi[face]]
+                lamp = np.isin(kind, ("vehicle", "truck"))
+                front, rear = lamp & (fi[face] == 3), lamp & (fi[face] == 1)
+                rgb[front] += light.headlights * np.array([150, 148, 135], np.float32)
+                rgb[rear] += light.headlights * np.array([120, 8, 8], np.float32)
+            colour[hit] = fog(rgb, z * np.linalg.norm(rays, axis=1), light)
         sem[hit] = box_sem[bi[face]]
+
+
+_MOVERS = ("vehicle", "truck", "pedestrian")
+
+
+def _on_ego(b: Box3D, global_T_ego: np.ndarray) -> bool:
+    """Whether box ``b`` overlaps the ego car (x -1.0..4.0 m, y +-1.0 m in the ego frame, with margins)."""
+    rel = np.linalg.solve(global_T_ego, np.array([b.x, b.y, global_T_ego[2, 3], 1.0]))[:2]
+    reach = max(b.length, b.width) / 2
+    return -1.5 - reach < rel[0] < 4.5 + reach and abs(rel[1]) < 1.3 + reach
+
+
+def _texture(maps, gx, gy, footprint):
+    """Ground colour ``(M, 3)``, class ``(M,)`` and wetness ``(M,)`` at world points from the finest
+    clipmap level whose texels are not smaller than each pixel's ``footprint`` (metres)."""
+    ground_rgb = np.empty((gx.size, 3), np.float32)
+    ground_rgb[:] = _TERRAIN  # beyond the coarsest level
+    ground_sem = np.full(gx.size, _SEM["terrain"], np.uint8)
+    wet = np.zeros(gx.size, np.float32)
+    todo = np.flatnonzero(maps[-1].contains(gx, gy, 1.0))
+    for i, m in enumerate(maps):
+        if todo.size == 0:
+            break
+        pick = m.contains(gx[todo], gy[todo], 1.0)
+        if i + 1 < len(maps):
+            pick &= footprint[todo] < m.res * 1.2  # the finest level whose texels are not smaller than the pixel
+        idx = todo[pick]
+        if idx.size:
+            ground_rgb[idx], ground_sem[idx] = m.lookup(gx[idx], gy[idx])
+            if m.wet is not None:
+                wet[idx] = m.wetness(gx[idx], gy[idx])
+        todo = todo[~pick]
+    return ground_rgb, ground_sem, wet
 
 
 def _mode(labels: np.ndarray, ss: int, classes: int) -> np.ndarray:
