@@ -14,6 +14,7 @@ seeds, and the paper's figures to print beside ours (docs/experiments.md).
     robustness: {suites: [rigs], limit: 40}   # optional: `bimapper robustness` on every finished run
     reference: baseline                # optional: the report adds each row's paired mIoU difference to it
                                        # (a variant's own `reference: lss` pairs that row with another one)
+    # a variant's `budget: 4` trains on 4x the samples (bimapper.config.budget: scenes, samples per epoch)
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from typing import Any
 import yaml
 
 from bimapper.config import Config, config_to_yaml, load_config, with_overrides
+from bimapper.config.budget import with_budget
 from bimapper.config.io import read_yaml_file
 from bimapper.errors import ConfigError
 from bimapper.files import check_name, short
@@ -34,7 +36,7 @@ __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_exper
 
 _TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness", "reference"}
 _ROBUSTNESS_KEYS = {"suites", "limit"}
-_VARIANT_KEYS = {"name", "config", "set", "paper", "description", "reference"}
+_VARIANT_KEYS = {"name", "config", "set", "paper", "description", "reference", "budget"}
 
 
 @dataclass(frozen=True)
@@ -47,6 +49,7 @@ class Variant:
     paper: dict[str, float] = field(default_factory=dict)
     description: str = ""
     reference: str | None = None  # another variant this row is paired with (default: the experiment's)
+    budget: float = 1.0  # the training-budget factor (bimapper.config.budget), applied after the overrides
 
 
 @dataclass(frozen=True)
@@ -92,7 +95,7 @@ class Experiment:
         """The resolved config of ``variant`` at ``seed`` (validated)."""
         names = [self._resolve(n) for n in (*self.base, *variant.configs)]
         try:
-            return with_overrides(load_config(names), [*variant.overrides, f"seed={seed}"])
+            return with_budget(with_overrides(load_config(names), [*variant.overrides, f"seed={seed}"]), variant.budget)
         except ConfigError as exc:
             raise ConfigError(f"experiment {self.name}, variant {variant.name}: {exc}") from None
 
@@ -128,6 +131,12 @@ def _strings(value: Any, where: str) -> tuple[str, ...]:
     if not isinstance(items, list) or not all(isinstance(v, str) for v in items):
         raise ConfigError(f"{where}: expected a string or a list of strings, got {value!r}")
     return tuple(items)
+
+
+def _budget(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 100:
+        raise ConfigError(f"{where}: expected a training-budget factor in (0, 100], got {value!r}")
+    return float(value)
 
 
 def _robustness(value: Any, where: str) -> RobustnessPlan | None:
@@ -191,6 +200,7 @@ def load_experiment(path: str | Path) -> Experiment:
                 {k: float(x) for k, x in paper.items()},
                 str(v.get("description", "")),
                 v.get("reference"),
+                _budget(v.get("budget", 1.0), f"{where}.budget"),
             )
         )
     names = [v.name for v in variants]

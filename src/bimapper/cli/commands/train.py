@@ -17,13 +17,21 @@ def _train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--force", action="store_true", help="delete the run already in --out (config, checkpoints, logs) first"
     )
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=1.0,
+        help="training-budget factor: K times the training samples seen (synthetic: K x the training scenes and "
+        "samples per epoch; docs/training.md)",
+    )
 
 
 @command("train", "Train a model (Lightning; CPU, GPU, multi-GPU DDP)", _train_arguments)
 def run_train(args: argparse.Namespace) -> int:
+    from bimapper.config.budget import with_budget
     from bimapper.engine import train
 
-    cfg = config_from_args(args)
+    cfg = with_budget(config_from_args(args), args.budget)
     out = Path(args.out or f"runs/{cfg.name}-{time.strftime('%Y%m%d-%H%M%S')}")
     trainer, _ = train(cfg, out, resume=args.resume, force=args.force)
     print(f"trained {trainer.current_epoch} epochs; checkpoints in {out / 'checkpoints'}")
