@@ -7,8 +7,10 @@ Each seed renders another world, so two variants are compared by their differenc
   ``mean ± t(1 - (1 - LEVEL) / 2, n - 1) * s / sqrt(n)`` with ``s`` the sample standard deviation
   (``ddof = 1``);
 * ``MACHINE_FLOOR``: the largest difference measured between two machines for one configuration and
-  seed (Bi-Mapper seed 0 of the demo recipe read 31.0, 29.2 and 30.0 mIoU on the 2026-12-16, -17 and
-  -19 machines: 1.8 points). A difference inside it can come from the machine alone.
+  seed: the demo recipe's Bi-Mapper read 29.2 / 21.9 / 23.9 mIoU on seeds 0 / 1 / 2 on the
+  2026-12-17 machine (results/table1) and 30.0 / 21.8 / 26.1 on the 2026-12-19 machine
+  (results/cpu-precision, fp32), and 31.0 on seed 0 on the 2026-12-16 machine: the largest gap is
+  2.2 points (seed 2). A difference inside it can come from the machine alone.
 
 The verdict (docs/RESULTS.md, "How a verdict is read"): **ahead** / **behind** when the whole interval
 lies beyond the floor on one side; **same** when the whole interval lies inside the floor; otherwise
@@ -27,7 +29,7 @@ from scipy import stats
 __all__ = ["LEVEL", "MACHINE_FLOOR", "SEEDS_WHEN_OPEN", "PairedVerdict", "paired_verdict"]
 
 LEVEL = 0.95
-MACHINE_FLOOR = 0.018  # mIoU as a fraction (1.8 points)
+MACHINE_FLOOR = 0.022  # mIoU as a fraction (2.2 points)
 SEEDS_WHEN_OPEN = 5
 
 
