@@ -14,7 +14,7 @@ from bimapper.engine.predict import Predictor
 from bimapper.errors import ConfigError
 from bimapper.rigs import load_rig
 
-__all__ = ["draw_camera_planes", "draw_gt", "draw_prediction", "draw_synthetic"]
+__all__ = ["draw_camera_planes", "draw_gt", "draw_prediction", "draw_realism", "draw_synthetic"]
 
 
 def draw_camera_planes(cfg: Config, out: str | Path) -> Path:
@@ -48,6 +48,17 @@ def draw_synthetic(cfg: Config, split: str, index: int, out: str | Path) -> Path
     ds = SyntheticDataset(cfg, split)
     scene, _ = ds.index(index)
     return plot_synthetic_sample(ds[index], town_of_scene(cfg, split, scene), out)
+
+
+def draw_realism(cfg: Config, split: str, index: int, out: str | Path) -> Path:
+    """The realistic world's switches, each alone beside the flat world, on sample ``index``'s frame."""
+    from bimapper.synthetic.dataset import SyntheticDataset
+    from bimapper.viz.realism import plot_realism
+
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(f"data.dataset: 'viz realism' draws the synthetic world, not '{cfg.data.dataset}'")
+    scene, frame = SyntheticDataset(cfg, split).index(index)
+    return plot_realism(cfg, split, scene, frame, out)
 
 
 def draw_prediction(checkpoint: str | Path, overrides: list[str], split: str, index: int, out: str | Path) -> Path:

@@ -12,8 +12,9 @@ from bimapper.errors import ConfigError
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "what",
-        choices=["synthetic", "gt", "prediction", "camera-planes"],
-        help="a synthetic sample, its ground truth, a checkpoint's prediction for it, or the rig's camera planes",
+        choices=["synthetic", "gt", "prediction", "camera-planes", "realism"],
+        help="a synthetic sample, its ground truth, a checkpoint's prediction for it, the rig's camera planes, or "
+        "the realistic world's switches one by one (a frame of --index's scene)",
     )
     parser.add_argument("--checkpoint", help="for 'prediction': the checkpoint (its config is used)")
     add_config_arguments(parser)
@@ -36,6 +37,8 @@ def run(args: argparse.Namespace) -> int:
         path = pictures.draw_prediction(args.checkpoint, args.overrides, args.split, args.index, args.out)
     elif args.what == "camera-planes":
         path = pictures.draw_camera_planes(config_from_args(args), args.out)
+    elif args.what == "realism":
+        path = pictures.draw_realism(config_from_args(args), args.split, args.index, args.out)
     elif args.what == "gt":
         path = pictures.draw_gt(config_from_args(args), args.split, args.index, args.out)
     else:
