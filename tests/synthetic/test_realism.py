@@ -262,3 +262,19 @@ def test_a_realistic_sample_renders_with_the_ego_off_the_plane(real_cfg):
     assert pose == pytest.approx(scene_of(real_cfg, "train", 1).poses[2])
     again = render_sample(real_cfg, "train", 1, 2)
     assert np.array_equal(again["images"], sample["images"])
+
+
+def test_viz_realism_writes_the_switch_picture(real_cfg, tmp_path):
+    from bimapper.cli import main
+
+    out = tmp_path / "realism.png"
+    sets = [
+        "--set",
+        "data.synthetic.scenes={train: 2, val: 1, test: 1}",
+        "--set",
+        "data.synthetic.towns={train: 1, val: 1, test: 1}",
+        "--set",
+        "data.synthetic.frames=3",
+    ]
+    assert main(["viz", "realism", "--config", "synthetic-real", *sets, "--index", "4", "--out", str(out)]) == 0
+    assert out.read_bytes()[:4] == b"\x89PNG" and out.stat().st_size > 50_000
