@@ -147,6 +147,14 @@ def test_predict_on_user_images_and_calibration(trained_run, tiny_overrides, tmp
     assert np.load(out / "bev_index.npy").shape == (80, 160)
     assert np.load(out / "bev_probs.npy").shape == (4, 80, 160)
     assert cv2.imread(str(out / "bev.png")).shape == (80, 160, 3)
+    geo = json.loads((out / "vectors.geojson").read_text())  # the map as polylines, ego-frame metres
+    assert geo["type"] == "FeatureCollection" and geo["frame"].startswith("ego")
+    for f in geo["features"]:
+        assert f["geometry"]["type"] == "LineString" and len(f["geometry"]["coordinates"]) >= 2
+        assert (
+            f["properties"]["class"] in ("divider", "ped_crossing", "boundary") and 0 <= f["properties"]["score"] <= 1
+        )
+        assert all(-30 <= x <= 30 and -15 <= y <= 15 for x, y in f["geometry"]["coordinates"])
     calib["cameras"] = calib["cameras"][:4]
     (tmp_path / "four.json").write_text(json.dumps(calib))
     assert (

@@ -15,6 +15,7 @@ from bimapper.config.typed import to_data
 from bimapper.data.batch import collate
 from bimapper.data.classes import ClassSet, get_class_set
 from bimapper.engine.data import make_dataset
+from bimapper.engine.datasets import gt_provider
 from bimapper.engine.predict import Predictor
 from bimapper.engine.run_folder import first_difference, get_dotted
 from bimapper.errors import ConfigError
@@ -51,7 +52,13 @@ def evaluate(
         ds = Subset(ds, range(min(limit, len(ds))))
     loader = DataLoader(ds, batch_size=batch_size, collate_fn=collate, num_workers=num_workers)
     batches = progress(loader, desc=f"eval {split}", unit="batch")
-    result = accumulate(None if gt_as_pred else predictor, batches, BEVMetrics(classes, grid))
+    vectors = None
+    provider = gt_provider(cfg) if classes.protocol == "hdmapnet" else None
+    if provider is not None:  # vector AP from the vectoriser's polylines (bimapper.vectors.evaluate)
+        from bimapper.vectors.evaluate import VectorEvaluation
+
+        vectors = VectorEvaluation(provider, classes, grid)
+    result = accumulate(None if gt_as_pred else predictor, batches, BEVMetrics(classes, grid), vectors)
     res = grid.res[0]
     if predictor is not None and not gt_as_pred:
         result["device"] = str(predictor.device)
@@ -79,13 +86,24 @@ def evaluate(
     return result
 
 
-def accumulate(predictor: Predictor | None, batches: Iterable[dict], metrics: BEVMetrics) -> dict[str, Any]:
+def accumulate(
+    predictor: Predictor | None, batches: Iterable[dict], metrics: BEVMetrics, vectors=None
+) -> dict[str, Any]:
     """``metrics`` over collated ``batches`` of ``predictor``'s logits (of the ground truth itself when
-    ``predictor`` is None), computed."""
+    ``predictor`` is None), computed; with ``vectors`` (a :class:`~bimapper.vectors.evaluate.VectorEvaluation`)
+    also the vector AP, under ``"vector"``."""
     for batch in batches:
-        logits = batch["bev_gt"].float() if predictor is None else predictor.forward(batch)["bev_logits"].float()
+        if predictor is None:  # the ground truth as a confident prediction: logits +-10
+            logits = batch["bev_gt"].float() * 20 - 10
+        else:
+            logits = predictor.forward(batch)["bev_logits"].float()
         metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
-    return metrics.compute()
+        if vectors is not None:
+            vectors.update(batch, logits.cpu())
+    result = metrics.compute()
+    if vectors is not None:
+        result["vector"] = vectors.compute()
+    return result
 
 
 def evaluate_checkpoint(
@@ -211,4 +229,20 @@ def metrics_markdown(m: dict[str, Any], classes: ClassSet) -> str:
         "mIoU by distance band along x: " + ", ".join(f"{k[5:]}: {100 * m[k]:.1f}" for k in bands),
         "",
     ]
+    if "vector" in m:
+        v = m["vector"]
+        ts = [f"{t:g}" for t in v["thresholds"]]
+        lines += [
+            f"Vector AP (%, MapTR's protocol: Chamfer thresholds {' / '.join(ts)} m, polylines from the "
+            f"{v['source']}; crossings as {v['crossings']}):",
+            "",
+            "| | " + " | ".join(f"{n} AP@{t}" for n in v["ap"] for t in ts) + " | mAP |",
+            "|---" * (1 + len(v["ap"]) * len(ts) + 1) + "|",
+            f"| {label} | " + " | ".join(_pct(v["ap"][n][t]) for n in v["ap"] for t in ts) + f" | {_pct(v['map'])} |",
+            "",
+        ]
     return "\n".join(lines)
+
+
+def _pct(value: float) -> str:
+    return "-" if value != value else f"{100 * value:.1f}"  # nan: no ground truth of that class

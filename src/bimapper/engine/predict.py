@@ -37,17 +37,20 @@ class Prediction:
     """One BEV map on the model's grid (ego frame, row = y index, column = x index).
 
     ``probs (K, Y, X)`` float32 softmax over the class channels of ``classes``; ``index (Y, X)`` uint8
-    the most probable class.
+    the most probable class; ``vectors``: the map as polylines (ego frame, metres; the vectoriser on
+    the per-channel sigmoid probabilities, HDMapNet-protocol class sets only; docs/MODEL.md).
     """
 
     probs: np.ndarray
     index: np.ndarray
     classes: ClassSet
     grid: BEVGrid
+    vectors: tuple = ()
 
     def save(self, out: str | Path) -> list[Path]:
-        """Write ``bev_probs.npy`` (float16), ``bev_index.npy`` and ``bev.png`` (registry colours, rows
-        flipped so ego left is up) into folder ``out``; returns the paths."""
+        """Write ``bev_probs.npy`` (float16), ``bev_index.npy``, ``bev.png`` (registry colours, rows
+        flipped so ego left is up) and, for the HDMapNet protocol, ``vectors.geojson``
+        (:mod:`bimapper.vectors.geojson`) into folder ``out``; returns the paths."""
         out = Path(out)
         if out.exists() and not out.is_dir():
             raise ConfigError(f"--out: {out} is a file, expected a folder")
@@ -57,6 +60,10 @@ class Prediction:
         np.save(paths[1], self.index)
         rgb = colour_index(self.index, self.classes)[::-1]
         cv2.imwrite(str(paths[2]), cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+        if self.classes.protocol == "hdmapnet":
+            from bimapper.vectors.geojson import write_geojson
+
+            paths.append(write_geojson(out / "vectors.geojson", list(self.vectors), self.classes))
         return paths
 
 
@@ -149,7 +156,12 @@ class Predictor:
         """The BEV map of N ``(H, W, 3)`` uint8 RGB images in ``rig``'s camera order (``slots``: see :meth:`batch`)."""
         logits = self.forward(self.batch(images, rig, slots))["bev_logits"][0].float()
         probs = logits.softmax(0).cpu().numpy()
-        return Prediction(probs, probs.argmax(0).astype(np.uint8), self.classes, self.grid)
+        vectors: tuple = ()
+        if self.classes.protocol == "hdmapnet":
+            from bimapper.vectors import vectorize
+
+            vectors = tuple(vectorize(torch.sigmoid(logits).cpu().numpy(), self.grid, self.classes))
+        return Prediction(probs, probs.argmax(0).astype(np.uint8), self.classes, self.grid, vectors)
 
     def predict_files(self, paths: Sequence[str | Path], rig: Rig, slots: SlotMap | None = None) -> Prediction:
         """:meth:`predict` on image files (errors name the file that cannot be read)."""

@@ -246,6 +246,22 @@ class MapVectorizer:
                 out.append(MapVector(cls, pts, len(out) + 1))
         return out
 
+    def crossing_outlines(
+        self, global_T_ego: np.ndarray, extent: tuple[float, float, float, float]
+    ) -> list[np.ndarray]:
+        """Each pedestrian crossing as its closed outline, MapTR's representation: the crossing
+        polygons of the extent (ego frame, yaw only), merged where they overlap, clipped to the
+        extent, each exterior ring ``(P, 2)`` with its first point repeated last."""
+        crossings = self._records("ped_crossing", self.patch(global_T_ego, extent))
+        if not crossings:
+            return []
+        xmin, xmax, ymin, ymax = extent
+        ego = _affine(np.array(crossings, dtype=object), FlatPose.of(global_T_ego).to_ego_affine())
+        merged = shapely.intersection(unary_union(list(ego)), box(xmin, ymin, xmax, ymax))
+        parts = shapely.get_parts(merged)
+        polys = parts[shapely.get_type_id(parts) == 3]
+        return [np.asarray(p.exterior.coords) for p in polys if not p.is_empty and p.area > 0]
+
 
 class ScanVectorizer(MapVectorizer):
     """The straightforward reference, working the way the devkit's map explorer does: for each
