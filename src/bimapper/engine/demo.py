@@ -16,6 +16,7 @@ from bimapper.config import Config, with_overrides
 from bimapper.data.batch import collate
 from bimapper.engine.data import make_dataset
 from bimapper.engine.evaluate import evaluate
+from bimapper.engine.pictures import sample_polylines
 from bimapper.engine.predict import Predictor
 from bimapper.engine.prepare import prepare_ground_truth
 from bimapper.engine.speed import demo_precision
@@ -81,8 +82,15 @@ def run_demo(base: Config, out: str | Path, workers: int = 2, precision: str = "
 
     plot_curves(out / "csv" / "metrics.csv", out / "curves.png")
     batch = collate([make_dataset(cfg, "val")[0]])
+    outputs = predictor.forward(batch)
     plot_prediction(
-        batch, predictor.forward(batch), predictor.classes, predictor.grid, cfg.camplane.ipm_grid(), out / "panel.png"
+        batch,
+        outputs,
+        predictor.classes,
+        predictor.grid,
+        cfg.camplane.ipm_grid(),
+        out / "panel.png",
+        vectors=sample_polylines(cfg, batch, outputs),
     )
     times["total"] = sum(times.values())
     (out / "timings.json").write_text(json.dumps(times, indent=2))

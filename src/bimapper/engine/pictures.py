@@ -14,7 +14,7 @@ from bimapper.engine.predict import Predictor
 from bimapper.errors import ConfigError
 from bimapper.rigs import load_rig
 
-__all__ = ["draw_camera_planes", "draw_gt", "draw_prediction", "draw_realism", "draw_synthetic"]
+__all__ = ["draw_camera_planes", "draw_gt", "draw_prediction", "draw_realism", "draw_synthetic", "sample_polylines"]
 
 
 def draw_camera_planes(cfg: Config, out: str | Path) -> Path:
@@ -69,6 +69,27 @@ def draw_prediction(checkpoint: str | Path, overrides: list[str], split: str, in
     predictor = Predictor.from_checkpoint(checkpoint)
     cfg = with_overrides(predictor.cfg, overrides)
     batch = collate([make_dataset(cfg, split)[index]])
+    outputs = predictor.forward(batch)
     return plot_prediction(
-        batch, predictor.forward(batch), predictor.classes, predictor.grid, cfg.camplane.ipm_grid(), out
+        batch,
+        outputs,
+        predictor.classes,
+        predictor.grid,
+        cfg.camplane.ipm_grid(),
+        out,
+        vectors=sample_polylines(cfg, batch, outputs),
     )
+
+
+def sample_polylines(cfg: Config, batch: dict, outputs: dict, index: int = 0) -> tuple[list, list] | None:
+    """(ground-truth, predicted) polylines of sample ``index`` of a batch, ego frame; None where the
+    dataset has no map vectors or the class set is not the HDMapNet protocol."""
+    from bimapper.vectors import vectorize
+    from bimapper.vectors.evaluate import ground_truth_polylines
+
+    provider, classes, grid = gt_provider(cfg), get_class_set(cfg.data.classes), cfg.grid.build()
+    if provider is None or classes.protocol != "hdmapnet":
+        return None
+    sample = {"ego_pose": batch["ego_pose"][index].cpu(), "meta": batch["meta"][index]}
+    probs = outputs["bev_logits"][index].float().sigmoid().cpu().numpy()
+    return ground_truth_polylines(provider, sample, grid), vectorize(probs, grid, classes)

@@ -26,8 +26,12 @@ def plot_prediction(
     ipm_plane: CameraPlaneGrid,
     path: str | Path,
     index: int = 0,
+    vectors: tuple[list, list] | None = None,
 ) -> Path:
-    """One sample of a batch and the model outputs for it. Returns ``path``."""
+    """One sample of a batch and the model outputs for it; with ``vectors`` (ground-truth and predicted
+    :class:`~bimapper.metrics.vector_ap.Polyline` lists, ego frame) the polylines are drawn over the
+    two BEV panels, the predicted ones with an arrow at their last point (their direction).
+    Returns ``path``."""
     images = batch["images"][index].permute(0, 2, 3, 1).cpu().numpy()
     n = images.shape[0]
     names = batch["meta"][index]["camera_names"]
@@ -61,10 +65,29 @@ def plot_prediction(
     ):
         ax = fig.add_subplot(gs[rows - 1, k * half : (k + 1) * half if k == 0 else n])
         ax.imshow(colour_index(index_map, classes, mask)[::-1], extent=(xmin, xmax, ymin, ymax))
+        if vectors is not None:
+            _draw_polylines(ax, vectors[k], classes, arrows=k == 1)
+            title += " + vectors" if k == 0 else " + vectoriser polylines"
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("ego x (m)", fontsize=7)
     fig.suptitle(batch["meta"][index]["sample_token"], fontsize=9)
     return save_figure(fig, path)
+
+
+def _draw_polylines(ax, polylines: list, classes: ClassSet, arrows: bool) -> None:
+    """Polylines in ego metres over a BEV axis (white outline under the class colour)."""
+    for p in polylines:
+        colour = np.asarray(classes.colours[p.cls]) / 255.0
+        xs, ys = p.points[:, 0], p.points[:, 1]
+        ax.plot(xs, ys, "-", color="white", lw=2.4, alpha=0.9)
+        ax.plot(xs, ys, "-", color=colour, lw=1.2)
+        if arrows and len(xs) >= 2:
+            ax.annotate(
+                "",
+                xy=(xs[-1], ys[-1]),
+                xytext=(xs[-2], ys[-2]),
+                arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.2},
+            )
 
 
 def plot_curves(csv_path: str | Path, path: str | Path) -> Path:
