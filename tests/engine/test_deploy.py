@@ -158,6 +158,21 @@ def test_onnx_export_matches_pytorch_for_two_calibrations(ckpt, predictor, val_s
         ),
     )
     np.testing.assert_allclose(single[0], outputs[0][0], atol=1e-4)  # the batch axis is dynamic
+    # the map as polylines: numpy post-processing after onnxruntime = the PyTorch path's polylines
+    from bimapper.vectors import vectorize
+
+    k, e = calibrations[0]
+    feed = (images.numpy(), k.float().expand(2, -1, -1, -1).numpy(), e.float().expand(2, -1, -1, -1).numpy())
+    onnx_lines = runtime.vectors(*feed)
+    ref_logits = predictor.forward(
+        {"images": images, "intrinsics": torch.from_numpy(feed[1]), "ego_T_cam": torch.from_numpy(feed[2])}
+    )["bev_logits"]
+    for b in range(2):
+        torch_lines = vectorize(torch.sigmoid(ref_logits[b]).numpy(), predictor.grid, predictor.classes)
+        assert len(onnx_lines[b]) == len(torch_lines) > 0
+        for a_line, t_line in zip(onnx_lines[b], torch_lines, strict=True):
+            assert a_line.cls == t_line.cls and np.allclose(a_line.points, t_line.points)
+            assert a_line.score == pytest.approx(t_line.score, abs=1e-4)
 
 
 def test_bench_latency_times_eager_and_onnxruntime_side_by_side(ckpt, tmp_path, capsys):

@@ -84,6 +84,7 @@ def onnx_metadata(predictor: Any) -> dict[str, Any]:
         "camera_slots": list(predictor.rig.camera_names),
         "image_size_hw": list(predictor.cfg.data.image_size_hw),
         "classes": list(predictor.classes.names),
+        "class_set": predictor.classes.name,
         "grid": predictor.grid.to_dict(),
         "inputs": list(INPUT_NAMES),
         "output": "bev_logits",
@@ -167,3 +168,20 @@ class OnnxPredictor:
             "ego_T_cam": np.asarray(ego_T_cam, np.float32),
         }
         return self.session.run(["bev_logits"], feed)[0]
+
+    def vectors(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> list[list]:
+        """The map of each batch item as polylines (ego frame, metres): onnxruntime's logits, then the
+        vectoriser in numpy (no torch), the same post-processing as ``bimapper predict``."""
+        from bimapper.data.classes import CLASS_SETS, get_class_set
+        from bimapper.geometry import BEVGrid
+        from bimapper.vectors import vectorize
+
+        grid = BEVGrid(**self.meta["grid"])
+        name = self.meta.get("class_set") or next(  # exports before the class-set name: by the channel names
+            (k for k, c in CLASS_SETS.items() if list(c.names) == self.meta["classes"]), None
+        )
+        if name is None:
+            raise BimapperError(f"ONNX metadata: no class set has the channels {self.meta['classes']}")
+        classes = get_class_set(name)
+        probs = 1.0 / (1.0 + np.exp(-self.logits(images, intrinsics, ego_T_cam).astype(np.float64)))
+        return [vectorize(p.astype(np.float32), grid, classes) for p in probs]
