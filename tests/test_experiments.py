@@ -405,3 +405,18 @@ def test_robustness_summary_keeps_each_rows_miou_and_drop_and_mrr_by_hand():
     assert out["mRR"] == pytest.approx((0.6 / 1.2 + 1.0) / 2)  # fog: (0.4 + 0.2 + 0) / (3 x 0.4); snow: 1
     skipped = robustness_summary({"nominal": nominal, "rigs": {"skipped": "no renderer"}}, RobustnessPlan())
     assert skipped["rigs_skipped"] == "no renderer" and "rigs" not in skipped
+
+
+def test_report_adds_the_vector_map_column_when_records_carry_it(tmp_path):
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    (tmp_path / "v.yaml").write_text("base: tiny.yaml\nseeds: [0, 1]\nvariants:\n  - {name: a}\n")
+    exp = load_experiment(tmp_path / "v.yaml")
+    _write_records(exp, tmp_path / "results", {"a": {0: 0.30, 1: 0.20}})
+    for seed, ap in ((0, 0.25), (1, 0.15)):
+        path = tmp_path / "results" / "v" / "a" / f"seed{seed}.json"
+        record = json.loads(path.read_text())
+        record["metrics"]["vector"] = {"map": ap}
+        path.write_text(json.dumps(record))
+    text = report_experiment(exp, tmp_path / "results")[0].read_text()
+    assert "| variant | n | mIoU | divider IoU | ped_crossing IoU | boundary IoU | vector mAP |" in text
+    assert "| a | 2 | 25.0 ± 7.1 | 25.0 ± 7.1 | 25.0 ± 7.1 | 25.0 ± 7.1 | 20.0 ± 7.1 |" in text

@@ -82,6 +82,8 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     head = ["variant", "n", "mIoU"] + paired + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
     head += [f"mIoU {b}" for b in BANDS] if any_record and f"miou_{BANDS[0]}" in any_record["metrics"] else []
+    with_ap = any("vector" in r["metrics"] for recs in fresh.values() for r in recs)
+    head += ["vector mAP"] if with_ap else []
     lines = [
         f"# {exp.name}",
         "",
@@ -125,8 +127,10 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         cells += [_stat([m["iou"][i] for m in recs]) for i in scored]
         if with_cd:
             cells += [_stat([m["cd"][i] for m in recs], 1.0, 3) for i in scored]
-        if len(head) > len(cells):
+        if f"mIoU {BANDS[0]}" in head:
             cells += [_stat([m[f"miou_{b}"] for m in recs if f"miou_{b}" in m]) for b in BANDS]
+        if with_ap:  # MapTR's vector AP of the vectoriser's polylines (records since 2026-12-20)
+            cells.append(_stat([m["vector"]["map"] for m in recs if "vector" in m]))
         lines.append("| " + " | ".join(cells) + " |")
     if exp.robustness:
         lines += _robustness_table(exp, fresh)
