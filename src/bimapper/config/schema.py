@@ -20,6 +20,7 @@ __all__ = [
     "Cam2BEVConfig",
     "ASLConfig",
     "RealismConfig",
+    "TemporalConfig",
     "AugmentConfig",
     "CamPlaneConfig",
     "Config",
@@ -395,6 +396,23 @@ class DecoderConfig:
 
 
 @dataclass
+class TemporalConfig:
+    """A BEV memory between the fused features and the decoder (docs/MODEL.md, "Temporal memory";
+    issue 36): the previous frame's state warped into the current ego frame and fused by ``kind``
+    (``convgru``: StreamMapNet's ConvGRU; ``concat``: BEVDet4D's concatenation). Trained in streaming
+    order (each batch slot walks one scene frame by frame, the state carried and detached between
+    steps); the state restarts at a scene change, a frame gap, or a jump over ``max_jump_m``."""
+
+    enabled: bool = False
+    kind: Literal["convgru", "concat"] = "convgru"
+    max_jump_m: float = 15.0
+
+    def validate(self, key: str) -> None:
+        if not self.max_jump_m > 0:
+            raise ConfigError(f"{key}.max_jump_m: must be positive, got {self.max_jump_m}")
+
+
+@dataclass
 class ModelConfig:
     """The network. ``name`` picks a registered model (``bimapper``, ``gv_only``, ``lv_only``)."""
 
@@ -407,6 +425,7 @@ class ModelConfig:
     aml: AMLConfig = field(default_factory=AMLConfig)
     fusion: FusionConfig = field(default_factory=FusionConfig)
     decoder: DecoderConfig = field(default_factory=DecoderConfig)
+    temporal: TemporalConfig = field(default_factory=TemporalConfig)
 
 
 @dataclass

@@ -10,10 +10,11 @@ from bimapper.config import Config
 from bimapper.data.augment import AugmentedDataset
 from bimapper.data.batch import collate
 from bimapper.engine.datasets import gt_provider, open_dataset
-from bimapper.engine.sampling import EpochSampler, ShardSampler
+from bimapper.engine.sampling import EpochSampler, ShardSampler, StreamSampler
+from bimapper.errors import ConfigError
 from bimapper.gt.provider import WithGT
 
-__all__ = ["BiMapperData", "augmented", "make_dataset"]
+__all__ = ["BiMapperData", "augmented", "check_streaming", "make_dataset"]
 
 
 def augmented(cfg: Config, split: str) -> bool:
@@ -45,11 +46,11 @@ class BiMapperData(L.LightningDataModule):
         trainer = getattr(self, "trainer", None)
         return (trainer.global_rank, trainer.world_size) if trainer is not None else (0, 1)
 
-    def _loader(self, ds, sampler, generator: torch.Generator) -> DataLoader:
+    def _loader(self, ds, sampler, generator: torch.Generator, batch_size: int | None = None) -> DataLoader:
         workers = self.cfg.train.num_workers
         return DataLoader(
             ds,
-            batch_size=self.per_device,
+            batch_size=batch_size or self.per_device,
             sampler=sampler,
             num_workers=workers,
             collate_fn=collate,
@@ -61,6 +62,18 @@ class BiMapperData(L.LightningDataModule):
     def train_dataloader(self) -> DataLoader:
         ds = make_dataset(self.cfg, "train")
         rank, world = self._rank_world()
+        if self.cfg.model.temporal.enabled:
+            sc = check_streaming(self.cfg)
+            sampler = StreamSampler(
+                sc.scenes["train"],
+                sc.frames,
+                self.per_device,
+                self.cfg.seed,
+                self.cfg.train.samples_per_epoch,
+                rank,
+                world,
+            )
+            return self._loader(ds, sampler, sampler.generator)
         sampler = EpochSampler(
             len(ds),
             self.cfg.train.samples_per_epoch,
@@ -76,4 +89,20 @@ class BiMapperData(L.LightningDataModule):
         if self.cfg.train.val_samples:
             ds = Subset(ds, range(min(self.cfg.train.val_samples, len(ds))))
         rank, world = self._rank_world()
-        return self._loader(ds, ShardSampler(len(ds), rank, world), torch.Generator().manual_seed(self.cfg.seed))
+        shards = ShardSampler(len(ds), rank, world)
+        # a temporal model reads the split in order, one sample per step, its state carried through
+        batch = 1 if self.cfg.model.temporal.enabled else None
+        return self._loader(ds, shards, torch.Generator().manual_seed(self.cfg.seed), batch)
+
+
+def check_streaming(cfg: Config):
+    """The synthetic world's scene settings for streaming (a temporal model's training order), or a
+    ConfigError naming what cannot stream."""
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(
+            f"model.temporal.enabled: streaming training walks scene sequences, built for the synthetic world; "
+            f"data.dataset '{cfg.data.dataset}' has no sequence sampler yet"
+        )
+    if cfg.data.augment.enabled:
+        raise ConfigError("model.temporal.enabled: with data.augment (per-sample draws) is not supported yet")
+    return cfg.data.synthetic

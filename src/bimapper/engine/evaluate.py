@@ -50,6 +50,8 @@ def evaluate(
     ds = make_dataset(cfg, split)
     if limit:
         ds = Subset(ds, range(min(limit, len(ds))))
+    if cfg.model.temporal.enabled:  # in split order, one sample per step: the memory streams through
+        batch_size = 1
     loader = DataLoader(ds, batch_size=batch_size, collate_fn=collate, num_workers=num_workers)
     batches = progress(loader, desc=f"eval {split}", unit="batch")
     vectors = None
@@ -92,11 +94,14 @@ def accumulate(
     """``metrics`` over collated ``batches`` of ``predictor``'s logits (of the ground truth itself when
     ``predictor`` is None), computed; with ``vectors`` (a :class:`~bimapper.vectors.evaluate.VectorEvaluation`)
     also the vector AP, under ``"vector"``."""
+    memory = None
     for batch in batches:
         if predictor is None:  # the ground truth as a confident prediction: logits +-10
             logits = batch["bev_gt"].float() * 20 - 10
         else:
-            logits = predictor.forward(batch)["bev_logits"].float()
+            out = predictor.forward(batch, memory)
+            memory = out.get("memory")  # a temporal model's state, carried to the next frame
+            logits = out["bev_logits"].float()
         metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
         if vectors is not None:
             vectors.update(batch, logits.cpu())

@@ -92,13 +92,21 @@ class BiMapperTask(L.LightningModule):
         self._val_plane: IoUAccumulator | None = None
         self._val_loss = torch.zeros(2, dtype=torch.float64)
         self._resume_rng: dict[str, Any] | None = None  # a resumed checkpoint's RNG, until its epoch starts
+        self._memory: dict | None = None  # model.temporal: the training state carried between steps
+        self._val_memory: dict | None = None
         self._train_forward = compiled_step(cfg, self.model.forward)  # train.compile; a function, not a module
 
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
         return self.model(batch)
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        losses = self.loss(self._train_forward(batch), batch, self.current_epoch)
+        if self.model.temporal:  # streaming: the state of the same slots one frame earlier, detached
+            out = self._train_forward(batch, self._memory)
+            mem = out.pop("memory")
+            self._memory = {**mem, "state": mem["state"].detach()}
+        else:
+            out = self._train_forward(batch)
+        losses = self.loss(out, batch, self.current_epoch)
         bs = batch["images"].shape[0]
         for name, value in losses.items():
             self.log(
@@ -113,12 +121,17 @@ class BiMapperTask(L.LightningModule):
         return losses["loss"]
 
     def on_validation_epoch_start(self) -> None:
+        self._val_memory = None
         self._val = IoUAccumulator(self.classes.num_classes, list(self.classes.scored))
         self._val_plane = IoUAccumulator(self.classes.num_classes, list(self.classes.scored))
         self._val_loss = torch.zeros(2, dtype=torch.float64)  # sum of per-sample losses, samples
 
     def validation_step(self, batch: dict, batch_idx: int) -> None:
-        out = self.model(batch)
+        if self.model.temporal:  # one slot in split order (engine/data.py): the state carried through
+            out = self.model(batch, self._val_memory)
+            self._val_memory = out.pop("memory")
+        else:
+            out = self.model(batch)
         losses = self.loss(out, batch, self.current_epoch)
         bs = batch["images"].shape[0]
         self._val_loss += torch.tensor([float(losses["loss"]) * bs, bs], dtype=torch.float64)
@@ -178,6 +191,7 @@ class BiMapperTask(L.LightningModule):
         self._resume_rng = checkpoint.get(CHECKPOINT_KEY, {}).get("rng")
 
     def on_train_epoch_start(self) -> None:
+        self._memory = None  # every epoch starts its walks afresh (so a resumed epoch is the same)
         if self._resume_rng is not None:
             _set_rng_state(self._resume_rng)
             self._resume_rng = None

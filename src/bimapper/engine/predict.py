@@ -109,16 +109,21 @@ class Predictor:
             return torch.bfloat16
         return None
 
-    def forward(self, batch: dict) -> dict[str, torch.Tensor]:
+    def forward(self, batch: dict, memory: dict | None = None) -> dict[str, torch.Tensor]:
         """The model's outputs for a collated ``batch`` (moved to the model's device); logits are
-        returned in fp32 also under bf16 autocast."""
+        returned in fp32 also under bf16 autocast. A temporal model (``model.temporal``) also returns
+        ``out["memory"]``: pass it as ``memory`` with the next frame to stream (a new scene restarts)."""
         self.model.eval()
         images = batch["images"]
         check_calibration(images.shape[0], images.shape[1], batch["intrinsics"], batch["ego_T_cam"])
         dtype = self.autocast_dtype
         with torch.no_grad(), torch.autocast(self.device.type, dtype=dtype or torch.float32, enabled=dtype is not None):
-            out = self.model(to_device(batch, self.device))
-        return {k: v.float() if v.is_floating_point() else v for k, v in out.items()}
+            out = (
+                self.model(to_device(batch, self.device), memory)
+                if self.model.temporal
+                else self.model(to_device(batch, self.device))
+            )
+        return {k: v.float() if isinstance(v, torch.Tensor) and v.is_floating_point() else v for k, v in out.items()}
 
     def check_rig(self, rig: Rig, slots: SlotMap | None = None) -> tuple[Rig, list[int]]:
         """The rig the model sees and, per model slot, which of ``rig``'s cameras feeds it.

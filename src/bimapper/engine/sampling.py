@@ -13,7 +13,7 @@ from collections.abc import Iterator
 import torch
 from torch.utils.data import Sampler
 
-__all__ = ["EpochSampler", "ShardSampler", "mix_seed"]
+__all__ = ["EpochSampler", "ShardSampler", "StreamSampler", "mix_seed"]
 
 
 def mix_seed(seed: int, epoch: int) -> int:
@@ -80,3 +80,58 @@ class ShardSampler(Sampler[int]):
 
     def __len__(self) -> int:
         return len(range(self.rank, self.size, self.world))
+
+
+class StreamSampler(Sampler[int]):
+    """Streaming order for a temporal model (StreamMapNet's): every batch holds ``slots`` samples, and
+    slot ``b`` of consecutive batches walks one scene frame by frame, then the next scene given to
+    that slot. A split of ``scenes`` x ``frames`` indexed ``scene * frames + frame``.
+
+    Training (``shuffle``): the scenes are permuted by ``(seed, epoch)`` and dealt to the slots of all
+    ranks (rank ``r`` takes slots ``r * slots ...``), each slot's walk cut to the shortest so batches
+    stay aligned, and to ``num_samples`` in all (rounded down to whole batches). Evaluation (no
+    shuffle): the scenes in order, dealt the same way; with one slot every sample is seen once in
+    order.
+    """
+
+    def __init__(
+        self,
+        scenes: int,
+        frames: int,
+        slots: int,
+        seed: int = 0,
+        num_samples: int | None = None,
+        rank: int = 0,
+        world: int = 1,
+        shuffle: bool = True,
+    ) -> None:
+        if scenes < slots * world:
+            raise ValueError(f"StreamSampler: {scenes} scenes for {slots * world} batch slots; each slot needs one")
+        self.scenes, self.frames, self.slots, self.seed = scenes, frames, slots, seed
+        self.num_samples, self.rank, self.world, self.shuffle = num_samples, rank, world, shuffle
+        self.epoch = 0
+        self.generator = torch.Generator()
+        self.set_epoch(0)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+        self.generator.manual_seed(mix_seed(self.seed, 2 * epoch + 1))
+
+    def _walks(self) -> list[list[int]]:
+        order = list(range(self.scenes))
+        if self.shuffle:
+            g = torch.Generator().manual_seed(mix_seed(self.seed, 2 * self.epoch))
+            order = torch.randperm(self.scenes, generator=g).tolist()
+        lanes = self.slots * self.world
+        walks = [[s * self.frames + f for s in order[k::lanes] for f in range(self.frames)] for k in range(lanes)]
+        steps = min(len(w) for w in walks)
+        if self.num_samples:
+            steps = min(steps, max(self.num_samples // lanes, 1))
+        return [w[:steps] for w in walks[self.rank * self.slots : (self.rank + 1) * self.slots]]
+
+    def __iter__(self) -> Iterator[int]:
+        walks = self._walks()
+        return iter([w[t] for t in range(len(walks[0])) for w in walks])
+
+    def __len__(self) -> int:
+        return len(self._walks()[0]) * self.slots

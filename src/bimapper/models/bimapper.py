@@ -27,6 +27,7 @@ from bimapper.config import Config, FusionConfig
 from bimapper.data.classes import get_class_set
 from bimapper.errors import ConfigError
 from bimapper.geometry import BEVGrid
+from bimapper.geometry.bev_warp import flat_relative_pose
 from bimapper.models.decoder import BEVDecoder
 from bimapper.models.encoder import ConvBNReLU
 from bimapper.models.streams import GV_STREAMS, LV_STREAMS, aml_foreground, build_stream
@@ -116,6 +117,8 @@ class BiMapper(nn.Module):
         merge: nn.Module,
         decoder: nn.Module,
         aml_heads: tuple[nn.Module, nn.Module] | None = None,
+        memory: nn.Module | None = None,
+        max_jump_m: float = 15.0,
     ) -> None:
         super().__init__()
         assert gv is not None or lv is not None, "a model needs at least one stream"
@@ -131,8 +134,36 @@ class BiMapper(nn.Module):
         self.aml_on = aml_heads is not None
         if aml_heads is not None:
             self.aml_gv_head, self.aml_lv_head = aml_heads
+        self.temporal = memory is not None
+        if memory is not None:
+            self.memory, self.max_jump_m = memory, max_jump_m
 
-    def forward(self, batch: dict) -> dict[str, torch.Tensor]:
+    def _remember(self, x: torch.Tensor, batch: dict, memory: dict | None) -> tuple[torch.Tensor, dict]:
+        """``x`` fused with the carried ``memory`` (``{"state", "pose", "keys"}`` of the previous step,
+        or None); returns the new state and the memory to carry. A slot restarts where its sample is
+        not the next frame of the same scene, or the ego jumped more than ``max_jump_m``."""
+        b = x.shape[0]
+        metas = batch.get("meta") or [{}] * b
+        keys = [(m.get("dataset"), m.get("split"), m.get("scene"), m.get("frame")) for m in metas]
+        pose = batch["ego_pose"]
+        if memory is None or memory["state"].shape[0] != b:
+            state = self.memory(x, None, None)
+        else:
+            rel = flat_relative_pose(memory["pose"], pose)
+            jump = torch.linalg.norm(rel[:, :2, 2], dim=1) > self.max_jump_m
+            follows = torch.tensor(
+                [
+                    k[3] is not None and p[:3] == k[:3] and p[3] is not None and k[3] == p[3] + 1
+                    for k, p in zip(keys, memory["keys"], strict=True)
+                ],
+                device=x.device,
+            )
+            state = self.memory(x, memory["state"], rel.to(x.device), ~follows | jump.to(x.device))
+        return state, {"state": state, "pose": pose, "keys": keys}
+
+    def forward(self, batch: dict, memory: dict | None = None) -> dict[str, torch.Tensor]:
+        """Outputs of one batch; with ``model.temporal`` also ``out["memory"]``, the state to pass as
+        ``memory`` with the next batch (the same slots one frame later)."""
         out: dict[str, torch.Tensor] = {}
         feats = []
         if "gv" in self.streams:
@@ -147,7 +178,10 @@ class BiMapper(nn.Module):
             x = self.fusion.gv_weight * feats[0] + self.fusion.lv_weight * feats[1]
         else:
             x = feats[0]
-        x = F.interpolate(self.merge(x), size=self.grid.shape, mode="bilinear", align_corners=False)
+        x = self.merge(x)
+        if self.temporal:
+            x, out["memory"] = self._remember(x, batch, memory)
+        x = F.interpolate(x, size=self.grid.shape, mode="bilinear", align_corners=False)
         out["bev_logits"] = self.decoder(x)
         if self.aml_on:
             out["aml_gv_logits"] = self.aml_gv_head(out["gv_bev"])
@@ -181,4 +215,9 @@ def build_model(cfg: Config, rig: Rig | None = None) -> BiMapper:
     merge = ConvBNReLU(2 * c if concat else c, c, kernel=1)
     decoder = BEVDecoder(c, classes.num_classes, m.decoder)
     heads = (nn.Conv2d(c, 2, 1), nn.Conv2d(c, 2, 1)) if m.aml.mode != "off" else None
-    return BiMapper(cfg.grid.build(), gv, lv, m.fusion, merge, decoder, heads)
+    memory = None
+    if m.temporal.enabled:  # built last: a model without memory initialises exactly as before
+        from bimapper.models.temporal import BEVMemory
+
+        memory = BEVMemory(c, cfg.grid.build().scaled(2), m.temporal.kind)
+    return BiMapper(cfg.grid.build(), gv, lv, m.fusion, merge, decoder, heads, memory, m.temporal.max_jump_m)

@@ -1,0 +1,76 @@
+"""Temporal memory end to end: the streaming order, a tiny streaming training, streaming evaluation,
+and a model without memory unchanged."""
+
+import pytest
+import torch
+
+from bimapper.config import load_config
+from bimapper.engine.sampling import StreamSampler
+from bimapper.errors import ConfigError
+from bimapper.models import build_model
+
+
+def test_each_slot_walks_its_scenes_frame_by_frame():
+    s = StreamSampler(scenes=5, frames=3, slots=2, seed=0)
+    order = list(s)
+    batches = [order[i : i + 2] for i in range(0, len(order), 2)]
+    for slot in range(2):
+        walk = [b[slot] for b in batches]
+        scenes = [i // 3 for i in walk]
+        frames = [i % 3 for i in walk]
+        assert frames == [0, 1, 2] * (len(walk) // 3)  # whole scenes, in frame order
+        assert len(set(scenes)) == len(walk) // 3
+    assert len(s) == len(order) and len(order) % 2 == 0
+    s.set_epoch(1)
+    assert list(s) != order  # another epoch, another deal of scenes
+    evaluation = list(StreamSampler(4, 3, 1, shuffle=False))
+    assert evaluation == list(range(12))
+    with pytest.raises(ValueError, match="2 scenes for 4 batch slots"):
+        StreamSampler(2, 3, 4)
+
+
+def test_a_model_without_memory_is_the_one_before(tiny_overrides):
+    plain = build_model(load_config("tiny-cpu", tiny_overrides))
+    torch.manual_seed(0)
+    a = build_model(load_config("tiny-cpu", tiny_overrides)).state_dict()
+    torch.manual_seed(0)
+    b = build_model(load_config("tiny-cpu", [*tiny_overrides, "model.temporal.enabled=true"])).state_dict()
+    assert not any(k.startswith("memory.") for k in plain.state_dict())
+    assert all(torch.equal(a[k], b[k]) for k in a)  # the same initialisation; the memory comes last
+    assert {k for k in b if k not in a} and all(k.startswith("memory.") for k in b if k not in a)
+
+
+@pytest.mark.slow
+def test_a_temporal_model_trains_streaming_and_evaluates_with_its_state_carried(tiny_overrides, tmp_path):
+    from bimapper.engine import train
+    from bimapper.engine.evaluate import evaluate
+    from bimapper.engine.predict import Predictor
+
+    sets = [
+        *tiny_overrides,
+        "model.temporal.enabled=true",
+        "data.synthetic.frames=3",
+        "data.synthetic.cache=null",
+        "train.samples_per_epoch=4",
+    ]
+    cfg = load_config("tiny-cpu", sets)
+    trainer, task = train(cfg, tmp_path / "run", enable_progress_bar=False)
+    assert trainer.current_epoch == 2 and (tmp_path / "run" / "checkpoints" / "last.ckpt").is_file()
+    predictor = Predictor.from_checkpoint(tmp_path / "run" / "checkpoints" / "last.ckpt")
+    assert predictor.model.temporal
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset
+
+    ds = make_dataset(cfg, "val")
+    first = predictor.forward(collate([ds[0]]))
+    second = predictor.forward(collate([ds[1]]), first["memory"])  # the next frame, state carried
+    alone = predictor.forward(collate([ds[1]]))
+    assert not torch.allclose(second["bev_logits"], alone["bev_logits"])
+    third = predictor.forward(collate([ds[0]]), second["memory"])  # back to frame 0: not the next frame
+    assert torch.allclose(third["bev_logits"], first["bev_logits"], atol=1e-5)  # so it restarted
+    metrics = evaluate(predictor, cfg, "val")
+    assert metrics["samples"] == len(ds) and 0 <= metrics["miou"] <= 1
+    with pytest.raises(ConfigError, match="streaming training walks scene sequences"):
+        from bimapper.engine.data import check_streaming
+
+        check_streaming(load_config("nuscenes-mini", ["model.temporal.enabled=true"]))
