@@ -310,6 +310,18 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tiny_overrides
     assert all(torch.equal(final_a[k], final_b[k]) for k in final_a)
 
 
+def test_viz_drive_writes_one_clip_frame_per_scene_frame(trained_run, tmp_path):
+    from PIL import Image
+
+    ckpt = str(trained_run / "checkpoints" / "last.ckpt")
+    out = tmp_path / "drive.gif"
+    assert main(["viz", "drive", "--checkpoint", ckpt, "--split", "val", "--scene", "0", "--out", str(out)]) == 0
+    clip = Image.open(out)
+    assert clip.n_frames == 2 and clip.size[0] > 3 * clip.size[1]  # the tiny split: 2 frames per scene
+    assert main(["viz", "drive", "--checkpoint", ckpt, "--split", "val", "--scene", "5", "--out", str(out)]) == 2
+    assert main(["viz", "drive", "--checkpoint", ckpt, "--split", "val", "--out", str(tmp_path / "d.avi")]) == 2
+
+
 def test_viz_prediction_panel(trained_run, tmp_path, capsys):
     out = tmp_path / "panel.png"
     assert (

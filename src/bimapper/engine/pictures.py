@@ -14,7 +14,15 @@ from bimapper.engine.predict import Predictor
 from bimapper.errors import ConfigError
 from bimapper.rigs import load_rig
 
-__all__ = ["draw_camera_planes", "draw_gt", "draw_prediction", "draw_realism", "draw_synthetic", "sample_polylines"]
+__all__ = [
+    "draw_camera_planes",
+    "draw_drive",
+    "draw_gt",
+    "draw_prediction",
+    "draw_realism",
+    "draw_synthetic",
+    "sample_polylines",
+]
 
 
 def draw_camera_planes(cfg: Config, out: str | Path) -> Path:
@@ -79,6 +87,45 @@ def draw_prediction(checkpoint: str | Path, overrides: list[str], split: str, in
         out,
         vectors=sample_polylines(cfg, batch, outputs),
     )
+
+
+def draw_drive(
+    checkpoint: str | Path, overrides: list[str], split: str, scene: int, out: str | Path, frames: int | None = None
+) -> Path:
+    """A clip of ``scene`` of ``split`` (synthetic world): camera, ground truth and prediction per
+    frame, a temporal model's memory carried (bimapper.viz.drive)."""
+    from bimapper.viz.drive import drive_frame, write_clip
+
+    predictor = Predictor.from_checkpoint(checkpoint)
+    cfg = with_overrides(predictor.cfg, overrides)
+    if cfg.data.dataset != "synthetic":
+        raise ConfigError(f"data.dataset: 'viz drive' walks a synthetic-world scene, not '{cfg.data.dataset}'")
+    n = cfg.data.synthetic.frames
+    if not 0 <= scene < cfg.data.synthetic.scenes[split]:
+        raise ConfigError(f"--scene {scene}: {split} has scenes 0..{cfg.data.synthetic.scenes[split] - 1}")
+    ds = make_dataset(cfg, split)
+    memory, clip = None, []
+    front = 0
+    for f in range(min(frames or n, n)):
+        batch = collate([ds[scene * n + f]])
+        result = predictor.forward(batch, memory)
+        memory = result.get("memory")
+        names = batch["meta"][0]["camera_names"]
+        front = next((i for i, c in enumerate(names) if c.upper() in ("CAM_FRONT", "FRONT")), front)
+        camera = batch["images"][0, front].permute(1, 2, 0).cpu().numpy()
+        label = f"{split} scene {scene} frame {f}: camera | ground truth | prediction" + (
+            " (memory carried)" if memory is not None else ""
+        )
+        clip.append(
+            drive_frame(
+                camera,
+                batch["bev_gt"][0].argmax(0).cpu().numpy(),
+                result["bev_logits"][0].argmax(0).cpu().numpy(),
+                predictor.classes,
+                label,
+            )
+        )
+    return write_clip(clip, out)
 
 
 def sample_polylines(cfg: Config, batch: dict, outputs: dict, index: int = 0) -> tuple[list, list] | None:

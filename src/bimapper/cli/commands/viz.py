@@ -12,7 +12,7 @@ from bimapper.errors import ConfigError
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "what",
-        choices=["synthetic", "gt", "prediction", "camera-planes", "realism"],
+        choices=["synthetic", "gt", "prediction", "camera-planes", "realism", "drive"],
         help="a synthetic sample, its ground truth, a checkpoint's prediction for it, the rig's camera planes, or "
         "the realistic world's switches one by one (a frame of --index's scene)",
     )
@@ -20,7 +20,9 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     add_config_arguments(parser)
     parser.add_argument("--split", default="train", choices=["train", "val", "test"])
     parser.add_argument("--index", type=int, default=0, help="sample index in the split")
-    parser.add_argument("--out", required=True, help="PNG file to write")
+    parser.add_argument("--scene", type=int, default=0, help="for 'drive': the scene of --split to walk")
+    parser.add_argument("--frames", type=int, help="for 'drive': the first N frames (default: the whole scene)")
+    parser.add_argument("--out", required=True, help="PNG file to write ('drive': a .gif or .mp4 clip)")
 
 
 @command(
@@ -31,7 +33,11 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from bimapper.engine import pictures
 
-    if args.what == "prediction":
+    if args.what == "drive":
+        if not args.checkpoint:
+            raise ConfigError("--checkpoint: required for 'viz drive'")
+        path = pictures.draw_drive(args.checkpoint, args.overrides, args.split, args.scene, args.out, args.frames)
+    elif args.what == "prediction":
         if not args.checkpoint:
             raise ConfigError("--checkpoint: required for 'viz prediction'")
         path = pictures.draw_prediction(args.checkpoint, args.overrides, args.split, args.index, args.out)
