@@ -25,7 +25,23 @@ def mix_seed(seed: int, epoch: int) -> int:
     return (z ^ (z >> 31)) & 0x7FFFFFFFFFFFFFFF
 
 
-class EpochSampler(Sampler[int]):
+class _Seeded(Sampler[int]):
+    """An order that is a function of ``(seed, epoch)``; ``generator`` (for the DataLoader's worker
+    seeds) is re-seeded with the epoch too."""
+
+    seed: int
+
+    def _start(self) -> None:
+        self.epoch = 0
+        self.generator = torch.Generator()
+        self.set_epoch(0)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+        self.generator.manual_seed(mix_seed(self.seed, 2 * epoch + 1))
+
+
+class EpochSampler(_Seeded):
     """Training order: epoch ``e`` draws ``num_samples`` of ``size`` indices without replacement from a
     permutation seeded by ``(seed, e)``; rank ``r`` of ``world`` takes every ``world``-th of them
     (the list is padded by wrapping around so every rank gets the same count, as DDP needs).
@@ -45,13 +61,7 @@ class EpochSampler(Sampler[int]):
         self.tag_epoch = tag_epoch
         self.num_samples = min(num_samples, size) if num_samples else size
         self.per_rank = -(-self.num_samples // world)
-        self.epoch = 0
-        self.generator = torch.Generator()
-        self.set_epoch(0)
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = epoch
-        self.generator.manual_seed(mix_seed(self.seed, 2 * epoch + 1))
+        self._start()
 
     def epoch_indices(self, epoch: int) -> list[int]:
         """Every rank's indices of ``epoch`` together, in draw order (before sharding)."""
@@ -82,7 +92,7 @@ class ShardSampler(Sampler[int]):
         return len(range(self.rank, self.size, self.world))
 
 
-class StreamSampler(Sampler[int]):
+class StreamSampler(_Seeded):
     """Streaming order for a temporal model (StreamMapNet's): every batch holds ``slots`` samples, and
     slot ``b`` of consecutive batches walks one scene frame by frame, then the next scene given to
     that slot. A split of ``scenes`` x ``frames`` indexed ``scene * frames + frame``.
@@ -109,13 +119,7 @@ class StreamSampler(Sampler[int]):
             raise ValueError(f"StreamSampler: {scenes} scenes for {slots * world} batch slots; each slot needs one")
         self.scenes, self.frames, self.slots, self.seed = scenes, frames, slots, seed
         self.num_samples, self.rank, self.world, self.shuffle = num_samples, rank, world, shuffle
-        self.epoch = 0
-        self.generator = torch.Generator()
-        self.set_epoch(0)
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = epoch
-        self.generator.manual_seed(mix_seed(self.seed, 2 * epoch + 1))
+        self._start()
 
     def _walks(self) -> list[list[int]]:
         order = list(range(self.scenes))

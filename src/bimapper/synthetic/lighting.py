@@ -23,6 +23,66 @@ __all__ = ["Lighting", "CONDITIONS", "shade", "wet_sheen", "fog"]
 
 CONDITIONS = ("clear", "overcast", "rain", "dusk", "night")
 _CONDITION_P = (0.35, 0.2, 0.15, 0.15, 0.15)
+# per condition: the fixed values, then the values drawn uniformly (name, low, high) in draw order
+_PRESETS: dict[str, tuple[dict, tuple[tuple[str, float, float], ...]]] = {
+    "clear": ({}, ()),
+    "overcast": (
+        {
+            "ambient": 0.8,
+            "diffuse": 0.08,
+            "box_ambient": 0.75,
+            "box_diffuse": 0.1,
+            "sky_horizon": (178, 182, 188),
+            "sky_zenith": (150, 155, 162),
+            "tint": (0.97, 1.0, 1.04),
+        },
+        (("exposure", 0.85, 1.0),),
+    ),
+    "rain": (
+        {
+            "ambient": 0.68,
+            "diffuse": 0.04,
+            "box_ambient": 0.62,
+            "box_diffuse": 0.05,
+            "sky_horizon": (150, 154, 160),
+            "sky_zenith": (118, 123, 130),
+            "tint": (0.96, 1.0, 1.05),
+            "noise_std": 3.5,
+        },
+        (("exposure", 0.72, 0.88), ("wet", 0.7, 1.0), ("fog_m", 90.0, 220.0)),
+    ),
+    "dusk": (
+        {
+            "ambient": 0.32,
+            "diffuse": 0.5,
+            "box_ambient": 0.28,
+            "box_diffuse": 0.55,
+            "tint": (1.15, 0.93, 0.72),
+            "sky_horizon": (236, 160, 112),
+            "sky_zenith": (72, 82, 132),
+            "lamps": 0.45,
+            "headlights": 0.6,
+            "noise_std": 3.0,
+        },
+        (("exposure", 0.75, 0.9),),
+    ),
+    "night": (
+        {
+            "sun": (0.0, 0.0, 1.0),
+            "ambient": 0.05,
+            "diffuse": 0.0,
+            "box_ambient": 0.05,
+            "box_diffuse": 0.0,
+            "tint": (1.0, 0.95, 0.88),
+            "sky_horizon": (26, 29, 40),
+            "sky_zenith": (8, 10, 18),
+            "lamps": 1.0,
+            "headlights": 1.0,
+            "noise_std": 7.0,
+        },
+        (("exposure", 1.1, 1.4),),
+    ),
+}
 _LAMP_RGB = np.array([1.0, 0.86, 0.62], np.float32)
 _HEAD_RGB = np.array([1.0, 0.97, 0.9], np.float32)
 # headlights in the ego frame (x forward, y left, z up: nuScenes' ego origin is the rear axle)
@@ -63,74 +123,17 @@ class Lighting:
         light sources, wetness, haze and noise."""
         base = cls.random(rng)
         condition = condition or str(rng.choice(CONDITIONS, p=_CONDITION_P))
-        if condition == "clear":
-            return replace(base, condition="clear")
-        if condition == "overcast":
-            return replace(
-                base,
-                condition=condition,
-                ambient=0.8,
-                diffuse=0.08,
-                box_ambient=0.75,
-                box_diffuse=0.1,
-                exposure=float(rng.uniform(0.85, 1.0)),
-                sky_horizon=(178, 182, 188),
-                sky_zenith=(150, 155, 162),
-                tint=(0.97, 1.0, 1.04),
-            )
-        if condition == "rain":
-            return replace(
-                base,
-                condition=condition,
-                ambient=0.68,
-                diffuse=0.04,
-                box_ambient=0.62,
-                box_diffuse=0.05,
-                exposure=float(rng.uniform(0.72, 0.88)),
-                sky_horizon=(150, 154, 160),
-                sky_zenith=(118, 123, 130),
-                tint=(0.96, 1.0, 1.05),
-                wet=float(rng.uniform(0.7, 1.0)),
-                fog_m=float(rng.uniform(90, 220)),
-                noise_std=3.5,
-            )
-        az, el = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(4, 10))
-        low_sun = (math.cos(az) * math.cos(el), math.sin(az) * math.cos(el), math.sin(el))
-        if condition == "dusk":
-            return replace(
-                base,
-                condition=condition,
-                sun=low_sun,
-                ambient=0.32,
-                diffuse=0.5,
-                box_ambient=0.28,
-                box_diffuse=0.55,
-                exposure=float(rng.uniform(0.75, 0.9)),
-                tint=(1.15, 0.93, 0.72),
-                sky_horizon=(236, 160, 112),
-                sky_zenith=(72, 82, 132),
-                lamps=0.45,
-                headlights=0.6,
-                noise_std=3.0,
-            )
-        if condition == "night":
-            return replace(
-                base,
-                condition=condition,
-                sun=(0.0, 0.0, 1.0),
-                ambient=0.05,
-                diffuse=0.0,
-                box_ambient=0.05,
-                box_diffuse=0.0,
-                exposure=float(rng.uniform(1.1, 1.4)),
-                tint=(1.0, 0.95, 0.88),
-                sky_horizon=(26, 29, 40),
-                sky_zenith=(8, 10, 18),
-                lamps=1.0,
-                headlights=1.0,
-                noise_std=7.0,
-            )
-        raise ValueError(f"lighting condition '{condition}': expected one of {', '.join(CONDITIONS)}")
+        if condition not in CONDITIONS:
+            raise ValueError(f"lighting condition '{condition}': expected one of {', '.join(CONDITIONS)}")
+        fixed, drawn = _PRESETS[condition]
+        values = dict(fixed)
+        if condition in ("dusk", "night"):  # both draw the low sun (night then ignores it): one stream
+            az, el = rng.uniform(0, 2 * math.pi), math.radians(rng.uniform(4, 10))
+            if condition == "dusk":
+                values["sun"] = (math.cos(az) * math.cos(el), math.sin(az) * math.cos(el), math.sin(el))
+        for name, low, high in drawn:  # in this order, from the scene's stream
+            values[name] = float(rng.uniform(low, high))
+        return replace(base, condition=condition, **values)
 
     @property
     def casts_shadows(self) -> bool:
