@@ -11,7 +11,7 @@ from bimapper.models import build_model
 
 
 def test_each_slot_walks_its_scenes_frame_by_frame():
-    s = StreamSampler(scenes=5, frames=3, slots=2, seed=0)
+    s = StreamSampler([3] * 5, slots=2, seed=0)
     order = list(s)
     batches = [order[i : i + 2] for i in range(0, len(order), 2)]
     for slot in range(2):
@@ -23,10 +23,13 @@ def test_each_slot_walks_its_scenes_frame_by_frame():
     assert len(s) == len(order) and len(order) % 2 == 0
     s.set_epoch(1)
     assert list(s) != order  # another epoch, another deal of scenes
-    evaluation = list(StreamSampler(4, 3, 1, shuffle=False))
+    evaluation = list(StreamSampler([3] * 4, 1, shuffle=False))
     assert evaluation == list(range(12))
+    # scenes of different lengths (nuScenes): each walk stays inside its scenes, in frame order
+    uneven = StreamSampler([2, 4, 3], 1, shuffle=False)
+    assert list(uneven) == list(range(9))
     with pytest.raises(ValueError, match="2 scenes for 4 batch slots"):
-        StreamSampler(2, 3, 4)
+        StreamSampler([3, 3], 4)
 
 
 def test_a_model_without_memory_is_the_one_before(tiny_overrides):
@@ -70,7 +73,8 @@ def test_a_temporal_model_trains_streaming_and_evaluates_with_its_state_carried(
     assert torch.allclose(third["bev_logits"], first["bev_logits"], atol=1e-5)  # so it restarted
     metrics = evaluate(predictor, cfg, "val")
     assert metrics["samples"] == len(ds) and 0 <= metrics["miou"] <= 1
-    with pytest.raises(ConfigError, match="streaming training walks scene sequences"):
-        from bimapper.engine.data import check_streaming
+    from bimapper.engine.data import scene_lengths
 
-        check_streaming(load_config("nuscenes-mini", ["model.temporal.enabled=true"]))
+    assert scene_lengths(cfg, "train") == [3, 3]
+    with pytest.raises(ConfigError, match="Cam2BEV's samples are single frames"):
+        scene_lengths(load_config("cam2bev-tiny", ["model.temporal.enabled=true"]), "train")

@@ -165,3 +165,27 @@ def test_every_table_row_trains_and_evaluates_on_the_export(row, export_root, tm
     m = json.loads((out / "metrics.json").read_text())
     assert (m["dataset"], m["model"], m["gv_kind"]) == ("nuscenes", *ROWS[row])
     assert m["samples"] == 2 and all(0.0 <= v <= 1.0 for v in m["iou"])
+
+
+def test_the_export_streams_scene_by_scene_for_a_temporal_model(nusc_overrides):
+    """nuScenes (here its export) gives its scenes to the streaming order, and a memory carried from
+    one keyframe to the next changes the map (issue 36's data path, through the devkit)."""
+    import torch
+
+    from bimapper.config import load_config
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset, scene_lengths
+    from bimapper.models import build_model
+
+    cfg = load_config("tiny-cpu", [*nusc_overrides, "model.temporal.enabled=true", "gt.line_width=2"])
+    assert scene_lengths(cfg, "train") == [2] and scene_lengths(cfg, "val") == [2]
+    ds = make_dataset(cfg, "val")
+    metas = [ds[i]["meta"] for i in range(2)]
+    assert [m["frame"] for m in metas] == [0, 1] and metas[0]["scene"] == metas[1]["scene"]
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()
+    with torch.no_grad():
+        first = model(collate([ds[0]]))
+        carried = model(collate([ds[1]]), first["memory"])["bev_logits"]
+        fresh = model(collate([ds[1]]))["bev_logits"]
+    assert not torch.allclose(carried, fresh)

@@ -14,7 +14,7 @@ from bimapper.engine.sampling import EpochSampler, ShardSampler, StreamSampler
 from bimapper.errors import ConfigError
 from bimapper.gt.provider import WithGT
 
-__all__ = ["BiMapperData", "augmented", "check_streaming", "make_dataset"]
+__all__ = ["BiMapperData", "augmented", "make_dataset", "scene_lengths"]
 
 
 def augmented(cfg: Config, split: str) -> bool:
@@ -63,15 +63,9 @@ class BiMapperData(L.LightningDataModule):
         ds = make_dataset(self.cfg, "train")
         rank, world = self._rank_world()
         if self.cfg.model.temporal.enabled:
-            sc = check_streaming(self.cfg)
+            lengths = scene_lengths(self.cfg, "train")
             sampler = StreamSampler(
-                sc.scenes["train"],
-                sc.frames,
-                self.per_device,
-                self.cfg.seed,
-                self.cfg.train.samples_per_epoch,
-                rank,
-                world,
+                lengths, self.per_device, self.cfg.seed, self.cfg.train.samples_per_epoch, rank, world
             )
             return self._loader(ds, sampler, sampler.generator)
         sampler = EpochSampler(
@@ -95,14 +89,25 @@ class BiMapperData(L.LightningDataModule):
         return self._loader(ds, shards, torch.Generator().manual_seed(self.cfg.seed), batch)
 
 
-def check_streaming(cfg: Config):
-    """The synthetic world's scene settings for streaming (a temporal model's training order), or a
-    ConfigError naming what cannot stream."""
-    if cfg.data.dataset != "synthetic":
-        raise ConfigError(
-            f"model.temporal.enabled: streaming training walks scene sequences, built for the synthetic world; "
-            f"data.dataset '{cfg.data.dataset}' has no sequence sampler yet"
-        )
+def scene_lengths(cfg: Config, split: str) -> list[int]:
+    """Frames per scene of ``split``, scenes stored one after the other (what a temporal model streams
+    over): the synthetic world's fixed scenes, nuScenes' (and its export's) scenes as the devkit
+    chains their samples; a ConfigError where a dataset has no sequences or augmentation is on."""
     if cfg.data.augment.enabled:
         raise ConfigError("model.temporal.enabled: with data.augment (per-sample draws) is not supported yet")
-    return cfg.data.synthetic
+    if cfg.data.dataset == "synthetic":
+        return [cfg.data.synthetic.frames] * cfg.data.synthetic.scenes[split]
+    if cfg.data.dataset == "nuscenes":
+        lengths: list[int] = []
+        last = None
+        for rec in open_dataset(cfg, split).records:
+            scene = rec["meta"]["scene"]
+            if scene != last:
+                lengths.append(0)
+                last = scene
+            lengths[-1] += 1
+        return lengths
+    raise ConfigError(
+        f"model.temporal.enabled: data.dataset '{cfg.data.dataset}' has no scene sequences (Cam2BEV's samples "
+        "are single frames); use the synthetic world or nuScenes"
+    )

@@ -95,7 +95,8 @@ class ShardSampler(Sampler[int]):
 class StreamSampler(_Seeded):
     """Streaming order for a temporal model (StreamMapNet's): every batch holds ``slots`` samples, and
     slot ``b`` of consecutive batches walks one scene frame by frame, then the next scene given to
-    that slot. A split of ``scenes`` x ``frames`` indexed ``scene * frames + frame``.
+    that slot. The split is scenes of ``lengths[k]`` frames stored one after the other (scene ``k``'s
+    frame ``f`` at index ``sum(lengths[:k]) + f``).
 
     Training (``shuffle``): the scenes are permuted by ``(seed, epoch)`` and dealt to the slots of all
     ranks (rank ``r`` takes slots ``r * slots ...``), each slot's walk cut to the shortest so batches
@@ -106,8 +107,7 @@ class StreamSampler(_Seeded):
 
     def __init__(
         self,
-        scenes: int,
-        frames: int,
+        lengths: list[int],
         slots: int,
         seed: int = 0,
         num_samples: int | None = None,
@@ -115,19 +115,25 @@ class StreamSampler(_Seeded):
         world: int = 1,
         shuffle: bool = True,
     ) -> None:
-        if scenes < slots * world:
-            raise ValueError(f"StreamSampler: {scenes} scenes for {slots * world} batch slots; each slot needs one")
-        self.scenes, self.frames, self.slots, self.seed = scenes, frames, slots, seed
-        self.num_samples, self.rank, self.world, self.shuffle = num_samples, rank, world, shuffle
+        if len(lengths) < slots * world:
+            raise ValueError(
+                f"StreamSampler: {len(lengths)} scenes for {slots * world} batch slots; each slot needs one"
+            )
+        starts = [0]
+        for n in lengths[:-1]:
+            starts.append(starts[-1] + n)
+        self.scene_indices = [list(range(a, a + n)) for a, n in zip(starts, lengths, strict=True)]
+        self.slots, self.seed, self.num_samples = slots, seed, num_samples
+        self.rank, self.world, self.shuffle = rank, world, shuffle
         self._start()
 
     def _walks(self) -> list[list[int]]:
-        order = list(range(self.scenes))
+        order = list(range(len(self.scene_indices)))
         if self.shuffle:
             g = torch.Generator().manual_seed(mix_seed(self.seed, 2 * self.epoch))
-            order = torch.randperm(self.scenes, generator=g).tolist()
+            order = torch.randperm(len(order), generator=g).tolist()
         lanes = self.slots * self.world
-        walks = [[s * self.frames + f for s in order[k::lanes] for f in range(self.frames)] for k in range(lanes)]
+        walks = [[i for s in order[k::lanes] for i in self.scene_indices[s]] for k in range(lanes)]
         steps = min(len(w) for w in walks)
         if self.num_samples:
             steps = min(steps, max(self.num_samples // lanes, 1))
