@@ -13,7 +13,7 @@ from bimapper.experiments.stats import LEVEL, MACHINE_FLOOR, SEEDS_WHEN_OPEN, pa
 
 __all__ = ["collect", "report_experiment"]
 
-BANDS = ("0-10m", "10-20m", "20-30m")
+BANDS = ("0-10m", "10-20m", "20-30m", "30-50m")  # the last only where a record has it (the 100 x 50 m range)
 
 
 def collect(exp: Experiment, results: Path) -> dict[str, list[dict[str, Any]]]:
@@ -81,7 +81,8 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
     whose = "that of the variant named after it (its reference)" if own else f"{ref}'s"
     head = ["variant", "n", "mIoU"] + paired + (["paper mIoU"] if has_paper else [])
     head += [f"{classes[i]} IoU" for i in scored] + ([f"{classes[i]} CD" for i in scored] if with_cd else [])
-    head += [f"mIoU {b}" for b in BANDS] if any_record and f"miou_{BANDS[0]}" in any_record["metrics"] else []
+    bands = [b for b in BANDS if any(f"miou_{b}" in r["metrics"] for recs in fresh.values() for r in recs)]
+    head += [f"mIoU {b}" for b in bands]
     with_ap = any("vector" in r["metrics"] for recs in fresh.values() for r in recs)
     head += ["vector mAP"] if with_ap else []
     lines = [
@@ -127,8 +128,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         cells += [_stat([m["iou"][i] for m in recs]) for i in scored]
         if with_cd:
             cells += [_stat([m["cd"][i] for m in recs], 1.0, 3) for i in scored]
-        if f"mIoU {BANDS[0]}" in head:
-            cells += [_stat([m[f"miou_{b}"] for m in recs if f"miou_{b}" in m]) for b in BANDS]
+        cells += [_stat([m[f"miou_{b}"] for m in recs if f"miou_{b}" in m]) for b in bands]
         if with_ap:  # MapTR's vector AP of the vectoriser's polylines (records since 2026-12-20)
             cells.append(_stat([m["vector"]["map"] for m in recs if "vector" in m]))
         lines.append("| " + " | ".join(cells) + " |")

@@ -6,10 +6,11 @@ from bimapper.data.classes import ClassSet
 from bimapper.geometry import BEVGrid
 from bimapper.metrics.chamfer import MAX_DISTANCE_M, ChamferAccumulator, chamfer_sums
 from bimapper.metrics.confusion import ConfusionAccumulator
-from bimapper.metrics.iou import DEFAULT_BANDS, IoUAccumulator
+from bimapper.metrics.iou import DEFAULT_BANDS, IoUAccumulator, bands_for
 
 __all__ = [
     "DEFAULT_BANDS",
+    "bands_for",
     "MAX_DISTANCE_M",
     "BEVMetrics",
     "ChamferAccumulator",
@@ -33,7 +34,8 @@ class BEVMetrics:
             self.parts = {"confusion": ConfusionAccumulator(classes.num_classes, scored)}
         else:
             x_centres = grid.cell_centres()[0, :, 0]
-            self.parts = {"iou": IoUAccumulator(classes.num_classes, scored, x_centres)}
+            reach = max(abs(grid.extent[0]), abs(grid.extent[1]))
+            self.parts = {"iou": IoUAccumulator(classes.num_classes, scored, x_centres, bands_for(reach))}
             if chamfer:
                 self.parts["chamfer"] = ChamferAccumulator(classes.num_classes, scored, grid.res)
         self.samples = 0

@@ -8,9 +8,16 @@ from collections.abc import Sequence
 
 import torch
 
-__all__ = ["IoUAccumulator", "DEFAULT_BANDS"]
+__all__ = ["IoUAccumulator", "DEFAULT_BANDS", "WIDE_BAND", "bands_for"]
 
 DEFAULT_BANDS = ((0.0, 10.0), (10.0, 20.0), (20.0, 30.0))  # |x| metres
+WIDE_BAND = (30.0, 50.0)  # added where the grid reaches beyond 30 m (the 100 x 50 m range)
+
+
+def bands_for(x_reach: float) -> tuple[tuple[float, float], ...]:
+    """The distance bands of a grid reaching ``x_reach`` metres along x: 0-10, 10-20, 20-30, and 30-50 m
+    beyond 30 m."""
+    return DEFAULT_BANDS + ((WIDE_BAND,) if x_reach > DEFAULT_BANDS[-1][1] + 1e-6 else ())
 
 
 class IoUAccumulator:
