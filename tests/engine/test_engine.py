@@ -310,6 +310,19 @@ def test_interrupted_and_resumed_run_equals_the_uninterrupted_one(tiny_overrides
     assert all(torch.equal(final_a[k], final_b[k]) for k in final_a)
 
 
+def test_predict_over_a_scene_writes_one_map_per_frame(trained_run, tmp_path, capsys):
+    ckpt = str(trained_run / "checkpoints" / "last.ckpt")
+    out = tmp_path / "seq"
+    assert main(["predict", "--checkpoint", ckpt, "--scene", "0", "--split", "val", "--out", str(out)]) == 0
+    frames = sorted(p.name for p in out.iterdir())
+    assert frames == ["frame_000", "frame_001"]  # the tiny split: 2 frames per scene
+    for f in frames:
+        assert {p.name for p in (out / f).iterdir()} == {"bev.png", "bev_index.npy", "bev_probs.npy", "vectors.geojson"}
+    assert "wrote 2 frames of val scene 0" in capsys.readouterr().out
+    assert main(["predict", "--checkpoint", ckpt, "--scene", "9", "--out", str(out)]) == 2
+    assert main(["predict", "--checkpoint", ckpt, "--out", str(out)]) == 2  # neither --images nor --scene
+
+
 def test_viz_drive_writes_one_clip_frame_per_scene_frame(trained_run, tmp_path):
     from PIL import Image
 

@@ -8,7 +8,7 @@ images and calibration (``bimapper predict``, the demo's panel, ``viz prediction
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -157,9 +157,9 @@ class Predictor:
             "ego_pose": torch.eye(4, dtype=torch.float64)[None],
         }
 
-    def predict(self, images: Sequence[np.ndarray], rig: Rig, slots: SlotMap | None = None) -> Prediction:
-        """The BEV map of N ``(H, W, 3)`` uint8 RGB images in ``rig``'s camera order (``slots``: see :meth:`batch`)."""
-        logits = self.forward(self.batch(images, rig, slots))["bev_logits"][0].float()
+    def prediction(self, out: dict) -> Prediction:
+        """The :class:`Prediction` of the first item of a forward's outputs."""
+        logits = out["bev_logits"][0].float()
         probs = logits.softmax(0).cpu().numpy()
         vectors: tuple = ()
         if self.classes.protocol == "hdmapnet":
@@ -167,6 +167,32 @@ class Predictor:
 
             vectors = tuple(vectorize(torch.sigmoid(logits).cpu().numpy(), self.grid, self.classes))
         return Prediction(probs, probs.argmax(0).astype(np.uint8), self.classes, self.grid, vectors)
+
+    def stream(self, batches) -> Iterator[Prediction]:
+        """One :class:`Prediction` per collated one-sample batch, in order, a temporal model's memory
+        carried from each to the next (a batch that is not the next frame of the same scene restarts it)."""
+        memory = None
+        for batch in batches:
+            out = self.forward(batch, memory)
+            memory = out.get("memory")
+            yield self.prediction(out)
+
+    def stream_scene(self, split: str, scene: int) -> Iterator[tuple[int, Prediction]]:
+        """(frame, prediction) over every frame of ``scene`` of ``split`` of the checkpoint's own dataset."""
+        from bimapper.data.batch import collate
+        from bimapper.engine.data import make_dataset, scene_lengths
+
+        lengths = scene_lengths(self.cfg, split)
+        if not 0 <= scene < len(lengths):
+            raise ConfigError(f"--scene {scene}: {split} has scenes 0..{len(lengths) - 1}")
+        start = sum(lengths[:scene])
+        ds = make_dataset(self.cfg, split)
+        batches = (collate([ds[start + f]]) for f in range(lengths[scene]))
+        yield from enumerate(self.stream(batches))
+
+    def predict(self, images: Sequence[np.ndarray], rig: Rig, slots: SlotMap | None = None) -> Prediction:
+        """The BEV map of N ``(H, W, 3)`` uint8 RGB images in ``rig``'s camera order (``slots``: see :meth:`batch`)."""
+        return self.prediction(self.forward(self.batch(images, rig, slots)))
 
     def predict_files(self, paths: Sequence[str | Path], rig: Rig, slots: SlotMap | None = None) -> Prediction:
         """:meth:`predict` on image files (errors name the file that cannot be read)."""

@@ -9,8 +9,15 @@ from bimapper.cli.registry import command
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True)
-    parser.add_argument("--images", nargs="+", required=True, help="one image per camera, in the rig's camera order")
-    parser.add_argument("--calib", required=True, help="calibration JSON in the rig schema (docs/rigs.md)")
+    parser.add_argument("--images", nargs="+", help="one image per camera, in the rig's camera order")
+    parser.add_argument("--calib", help="calibration JSON in the rig schema (docs/rigs.md)")
+    parser.add_argument(
+        "--scene",
+        type=int,
+        help="instead of --images / --calib: every frame of this scene of --split of the checkpoint's dataset "
+        "(synthetic or nuScenes), one map per frame in OUT/frame_<k>/, a temporal model's memory carried",
+    )
+    parser.add_argument("--split", default="val", choices=["train", "val", "test"], help="for --scene")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument(
         "--slots",
@@ -27,6 +34,19 @@ def run(args: argparse.Namespace) -> int:
 
     slots = parse_slot_map(args.slots) if args.slots else None
     predictor = Predictor.from_checkpoint(args.checkpoint)
+    if args.scene is not None:
+        from pathlib import Path
+
+        written = 0
+        for frame, prediction in predictor.stream_scene(args.split, args.scene):
+            prediction.save(Path(args.out) / f"frame_{frame:03d}")
+            written += 1
+        print(f"wrote {written} frames of {args.split} scene {args.scene} to {args.out}/frame_<k>/")
+        return 0
+    if not args.images or not args.calib:
+        from bimapper.errors import ConfigError
+
+        raise ConfigError("predict: give --images and --calib, or --scene")
     prediction = predictor.predict_files(args.images, load_rig(args.calib), slots)
     paths = prediction.save(args.out)
     print(f"wrote {', '.join(map(str, paths))} (Y x X classes {list(prediction.classes.names)})")
