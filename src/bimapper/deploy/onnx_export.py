@@ -30,6 +30,8 @@ from bimapper.errors import BimapperError, ConfigError
 
 __all__ = [
     "ExportModule",
+    "StreamingExportModule",
+    "STREAM_INPUTS",
     "export_onnx",
     "export_predictor",
     "example_inputs",
@@ -40,6 +42,7 @@ __all__ = [
 ]
 
 INPUT_NAMES = ("images", "intrinsics", "ego_T_cam")
+STREAM_INPUTS = ("state", "prev_T_cur", "reset")  # a temporal model's extra inputs (its output: "new_state")
 OPSET = 18
 
 
@@ -63,6 +66,27 @@ class ExportModule(nn.Module):
     def forward(self, images: torch.Tensor, intrinsics: torch.Tensor, ego_T_cam: torch.Tensor) -> torch.Tensor:
         batch = {"images": images, "intrinsics": intrinsics, "ego_T_cam": ego_T_cam}
         return self.model(batch)["bev_logits"].float()
+
+
+class StreamingExportModule(nn.Module):
+    """A temporal model as one streaming step, state in and new_state out: (images, intrinsics, ego_T_cam,
+    state ``(B, C, Y/2, X/2)``, prev_T_cur ``(B, 3, 3)`` float64 ground-plane pose of this frame in the
+    previous one, reset ``(B,)`` float, 1 = start afresh) -> (bev_logits, new_state)."""
+
+    def __init__(self, model: nn.Module) -> None:
+        super().__init__()
+        self.model = model.eval()
+
+    def forward(self, images, intrinsics, ego_T_cam, state, prev_T_cur, reset):
+        batch = {"images": images, "intrinsics": intrinsics, "ego_T_cam": ego_T_cam}
+        logits, new_state = self.model.step(batch, state, prev_T_cur, reset > 0.5)
+        return logits.float(), new_state
+
+
+def state_shape(predictor: Any) -> tuple[int, int, int]:
+    """A temporal model's state ``(C, Y/2, X/2)`` (the memory's grid)."""
+    mem = predictor.model.memory
+    return (mem.channels, *mem.grid.shape)
 
 
 def example_inputs(predictor: Any, batch_size: int = 1) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -89,6 +113,16 @@ def onnx_metadata(predictor: Any) -> dict[str, Any]:
         "inputs": list(INPUT_NAMES),
         "output": "bev_logits",
         "trained_rig": predictor.rig.to_dict(),
+        **(
+            {
+                "temporal": True,
+                "stream_inputs": list(STREAM_INPUTS),
+                "state_shape": list(state_shape(predictor)),
+                "max_jump_m": predictor.cfg.model.temporal.max_jump_m,
+            }
+            if getattr(predictor.model, "temporal", False)
+            else {}
+        ),
     }
 
 
@@ -107,10 +141,17 @@ def export_predictor(predictor: Any, out: str | Path, opset: int = OPSET) -> Pat
     onnx = _require("onnx")
     _require("onnxscript")
     out = Path(out)
-    module = ExportModule(predictor.model).eval()
     inputs = example_inputs(predictor, 2)
     batch = torch.export.Dim("batch", min=1, max=64)
-    dynamic = {name: {0: batch} for name in INPUT_NAMES}
+    names, outputs = list(INPUT_NAMES), ["bev_logits"]
+    if getattr(predictor.model, "temporal", False):  # one streaming step: state in, state out
+        module: nn.Module = StreamingExportModule(predictor.model).eval()
+        state = torch.zeros(2, *state_shape(predictor))
+        inputs = (*inputs, state, torch.eye(3, dtype=torch.float64).expand(2, 3, 3).contiguous(), torch.ones(2))
+        names, outputs = names + list(STREAM_INPUTS), outputs + ["new_state"]
+    else:
+        module = ExportModule(predictor.model).eval()
+    dynamic = {name: {0: batch} for name in names}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
     with torch.no_grad(), warnings.catch_warnings():
@@ -119,8 +160,8 @@ def export_predictor(predictor: Any, out: str | Path, opset: int = OPSET) -> Pat
             module,
             inputs,
             dynamic_shapes=dynamic,
-            input_names=list(INPUT_NAMES),
-            output_names=["bev_logits"],
+            input_names=names,
+            output_names=outputs,
             opset_version=opset,
             dynamo=True,
             external_data=False,
@@ -168,6 +209,25 @@ class OnnxPredictor:
             "ego_T_cam": np.asarray(ego_T_cam, np.float32),
         }
         return self.session.run(["bev_logits"], feed)[0]
+
+    def step(self, images, intrinsics, ego_T_cam, state, prev_T_cur, reset) -> tuple[np.ndarray, np.ndarray]:
+        """A temporal export's streaming step: ``(bev_logits, new state)`` (see StreamingExportModule)."""
+        if not self.meta.get("temporal"):
+            raise ConfigError("OnnxPredictor.step: this export has no memory (model.temporal was off); use logits")
+        n, (h, w) = len(self.meta["camera_slots"]), self.meta["image_size_hw"]
+        if images.dtype != np.uint8 or images.ndim != 5 or images.shape[1:] != (n, 3, h, w):
+            raise ConfigError(f"images: expected uint8 (B, {n}, 3, {h}, {w}), got {images.dtype} {images.shape}")
+        check_calibration(images.shape[0], n, intrinsics, ego_T_cam)
+        feed = {
+            "images": images,
+            "intrinsics": np.asarray(intrinsics, np.float32),
+            "ego_T_cam": np.asarray(ego_T_cam, np.float32),
+            "state": np.asarray(state, np.float32),
+            "prev_T_cur": np.asarray(prev_T_cur, np.float64),
+            "reset": np.asarray(reset, np.float32),
+        }
+        logits, new_state = self.session.run(["bev_logits", "new_state"], feed)
+        return logits, new_state
 
     def vectors(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> list[list]:
         """The map of each batch item as polylines (ego frame, metres): onnxruntime's logits, then the

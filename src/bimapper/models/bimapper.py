@@ -164,6 +164,22 @@ class BiMapper(nn.Module):
     def forward(self, batch: dict, memory: dict | None = None) -> dict[str, torch.Tensor]:
         """Outputs of one batch; with ``model.temporal`` also ``out["memory"]``, the state to pass as
         ``memory`` with the next batch (the same slots one frame later)."""
+        out, x = self._fused(batch)
+        if self.temporal:
+            x, out["memory"] = self._remember(x, batch, memory)
+        return self._decoded(out, x)
+
+    def step(
+        self, batch: dict, state: torch.Tensor, prev_T_cur: torch.Tensor, reset: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """One streaming step with the state as a tensor (the ONNX export's form): ``(bev_logits, new
+        state)`` from the previous ``state (B, C, Y/2, X/2)``, ``prev_T_cur (B, 3, 3)`` and ``reset (B,)``
+        (true: start afresh; for the first frame pass zeros and true)."""
+        out, x = self._fused(batch)
+        x = self.memory(x, state, prev_T_cur, reset)
+        return self._decoded(out, x)["bev_logits"], x
+
+    def _fused(self, batch: dict) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
         out: dict[str, torch.Tensor] = {}
         feats = []
         if "gv" in self.streams:
@@ -178,9 +194,9 @@ class BiMapper(nn.Module):
             x = self.fusion.gv_weight * feats[0] + self.fusion.lv_weight * feats[1]
         else:
             x = feats[0]
-        x = self.merge(x)
-        if self.temporal:
-            x, out["memory"] = self._remember(x, batch, memory)
+        return out, self.merge(x)
+
+    def _decoded(self, out: dict[str, torch.Tensor], x: torch.Tensor) -> dict[str, torch.Tensor]:
         x = F.interpolate(x, size=self.grid.shape, mode="bilinear", align_corners=False)
         out["bev_logits"] = self.decoder(x)
         if self.aml_on:
