@@ -1,6 +1,6 @@
 """Vector AP (MapTR's protocol) against hand-computed numbers."""
 
-import math
+import json
 
 import numpy as np
 import pytest
@@ -39,7 +39,7 @@ def test_a_perfect_prediction_has_ap_1_and_a_0_7_m_shift_matches_at_1_and_1_5_no
     gt = [[Polyline(1, _line()), Polyline(3, _line(5.0))]]
     perfect = _ap([[Polyline(1, _line(), 0.9), Polyline(3, _line(5.0), 0.8)]], gt)
     assert perfect["ap"]["divider"] == {"0.5": 1.0, "1": 1.0, "1.5": 1.0} and perfect["map"] == 1.0
-    assert math.isnan(perfect["ap_class"]["ped_crossing"])  # no ground truth: no AP, not in the mean
+    assert perfect["ap_class"]["ped_crossing"] is None  # no ground truth: no AP (JSON null), not in the mean
     shifted = _ap([[Polyline(1, _line(0.7), 0.9)]], [[Polyline(1, _line())]])
     assert shifted["ap"]["divider"] == {"0.5": 0.0, "1": 1.0, "1.5": 1.0}
     assert shifted["ap_class"]["divider"] == pytest.approx(2 / 3) and shifted["map"] == pytest.approx(2 / 3)
@@ -75,7 +75,8 @@ def test_reversing_a_polyline_changes_nothing_and_empty_inputs():
     none = _ap([[]], gt)
     assert none["ap"]["boundary"] == {"0.5": 0.0, "1": 0.0, "1.5": 0.0} and none["map"] == 0.0
     empty_gt = _ap([[Polyline(3, _line(), 0.9)]], [[]])
-    assert all(math.isnan(v) for v in empty_gt["ap_class"].values()) and math.isnan(empty_gt["map"])
+    assert all(v is None for v in empty_gt["ap_class"].values()) and empty_gt["map"] is None
+    assert json.loads(json.dumps(empty_gt)) == empty_gt  # no NaN: the record round-trips
     assert average_precision(np.zeros(0), np.zeros(0, bool), 0) != average_precision(np.zeros(0), np.zeros(0, bool), 0)
 
 

@@ -4,6 +4,7 @@
 # width stays the paper's 0.75 m (3 px); IoU by distance band adds 30-50 m; the view transforms
 # that have their own range reach it too (LSS's depth bins to 60 m, HDMapNet's camera-frame map to
 # 50 m ahead and 25 m to each side). The paper's 60 x 30 m stays the default.
+name: wide-range
 grid:
   xbound: [-50.0, 50.0, 0.25]
   ybound: [-25.0, 25.0, 0.25]

@@ -197,31 +197,30 @@ class OnnxPredictor:
             raise BimapperError(f"{path} is not a bimapper ONNX export (no 'bimapper' metadata)")
         self.meta = json.loads(meta)
 
-    def logits(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> np.ndarray:
-        """``(B, K, Y, X)`` float32 for uint8 images ``(B, N, 3, H, W)`` and float32 calibration."""
+    def _camera_feed(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> dict:
+        """The graph's camera inputs, checked: uint8 images ``(B, N, 3, H, W)`` and their calibration."""
         n, (h, w) = len(self.meta["camera_slots"]), self.meta["image_size_hw"]
         if images.dtype != np.uint8 or images.ndim != 5 or images.shape[1:] != (n, 3, h, w):
             raise ConfigError(f"images: expected uint8 (B, {n}, 3, {h}, {w}), got {images.dtype} {images.shape}")
         check_calibration(images.shape[0], n, intrinsics, ego_T_cam)
-        feed = {
+        return {
             "images": images,
             "intrinsics": np.asarray(intrinsics, np.float32),
             "ego_T_cam": np.asarray(ego_T_cam, np.float32),
         }
-        return self.session.run(["bev_logits"], feed)[0]
+
+    def logits(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> np.ndarray:
+        """``(B, K, Y, X)`` float32 for uint8 images ``(B, N, 3, H, W)`` and float32 calibration."""
+        if self.meta.get("temporal"):
+            raise ConfigError("OnnxPredictor.logits: this export streams (model.temporal); use step with its state")
+        return self.session.run(["bev_logits"], self._camera_feed(images, intrinsics, ego_T_cam))[0]
 
     def step(self, images, intrinsics, ego_T_cam, state, prev_T_cur, reset) -> tuple[np.ndarray, np.ndarray]:
         """A temporal export's streaming step: ``(bev_logits, new state)`` (see StreamingExportModule)."""
         if not self.meta.get("temporal"):
             raise ConfigError("OnnxPredictor.step: this export has no memory (model.temporal was off); use logits")
-        n, (h, w) = len(self.meta["camera_slots"]), self.meta["image_size_hw"]
-        if images.dtype != np.uint8 or images.ndim != 5 or images.shape[1:] != (n, 3, h, w):
-            raise ConfigError(f"images: expected uint8 (B, {n}, 3, {h}, {w}), got {images.dtype} {images.shape}")
-        check_calibration(images.shape[0], n, intrinsics, ego_T_cam)
         feed = {
-            "images": images,
-            "intrinsics": np.asarray(intrinsics, np.float32),
-            "ego_T_cam": np.asarray(ego_T_cam, np.float32),
+            **self._camera_feed(images, intrinsics, ego_T_cam),
             "state": np.asarray(state, np.float32),
             "prev_T_cur": np.asarray(prev_T_cur, np.float64),
             "reset": np.asarray(reset, np.float32),

@@ -249,5 +249,5 @@ def metrics_markdown(m: dict[str, Any], classes: ClassSet) -> str:
     return "\n".join(lines)
 
 
-def _pct(value: float) -> str:
-    return "-" if value != value else f"{100 * value:.1f}"  # nan: no ground truth of that class
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:.1f}"  # None: no ground truth of that class

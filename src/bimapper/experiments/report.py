@@ -130,7 +130,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
             cells += [_stat([m["cd"][i] for m in recs], 1.0, 3) for i in scored]
         cells += [_stat([m[f"miou_{b}"] for m in recs if f"miou_{b}" in m]) for b in bands]
         if with_ap:  # MapTR's vector AP of the vectoriser's polylines (records since 2026-12-20)
-            cells.append(_stat([m["vector"]["map"] for m in recs if "vector" in m]))
+            cells.append(_stat([m["vector"]["map"] for m in recs if m.get("vector", {}).get("map") is not None]))
         lines.append("| " + " | ".join(cells) + " |")
     if exp.robustness:
         lines += _robustness_table(exp, fresh)

@@ -16,7 +16,7 @@ the precision made monotone (each point the highest precision at that recall or 
 recall axis closed at 0 and 1 (the ``area`` mode of mmdetection's ``average_precision``, which
 MapTR calls): ``sum (r_i - r_{i-1}) p_i``. mAP is the mean over classes of the mean over thresholds.
 Thresholds: 0.5, 1.0 and 1.5 m for the 60 x 30 m range; StreamMapNet's 1.0, 1.5 and 2.0 m for
-100 x 50 m. A class with no ground truth in the split has no AP (``nan``, left out of the mean).
+100 x 50 m. A class with no ground truth in the split has no AP (``None``, left out of the mean).
 """
 
 from __future__ import annotations
@@ -133,20 +133,24 @@ class VectorAPAccumulator:
 
     def compute(self) -> dict:
         """``{'ap': {class: {threshold: AP}}, 'ap_class': {class: mean over thresholds}, 'map': mean
-        over classes, 'thresholds': [...], 'n_gt': {class: count}}``, AP as fractions."""
-        ap: dict[str, dict[str, float]] = {}
+        over classes, 'thresholds': [...], 'n_gt': {class: count}}``, AP as fractions; a class with no
+        ground truth in the split has ``None`` (JSON null), left out of the mean."""
+        ap: dict[str, dict[str, float | None]] = {}
         for c, name in self.classes.items():
             ap[name] = {}
             for t in self.thresholds:
                 scores = np.concatenate(self._scores.get((c, t), [np.zeros(0)]))
                 tp = np.concatenate(self._tp.get((c, t), [np.zeros(0, bool)]))
-                ap[name][f"{t:g}"] = average_precision(scores, tp, self._n_gt.get(c, 0))
-        per_class = {n: float(np.mean(list(v.values()))) for n, v in ap.items()}
-        valid = [v for v in per_class.values() if not math.isnan(v)]
+                value = average_precision(scores, tp, self._n_gt.get(c, 0))
+                ap[name][f"{t:g}"] = None if math.isnan(value) else value
+        per_class = {
+            n: (None if any(x is None for x in v.values()) else float(np.mean(list(v.values())))) for n, v in ap.items()
+        }
+        valid = [v for v in per_class.values() if v is not None]
         return {
             "ap": ap,
             "ap_class": per_class,
-            "map": float(np.mean(valid)) if valid else math.nan,
+            "map": float(np.mean(valid)) if valid else None,
             "thresholds": list(self.thresholds),
             "n_gt": {name: self._n_gt.get(c, 0) for c, name in self.classes.items()},
         }
