@@ -16,6 +16,7 @@ nothing else, and all of them off gives back the town itself.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -83,13 +84,23 @@ class World:
         return bool(self.terrain is not None or self.wear is not None or self.extra_moving or self.shadows)
 
     def boxes_at(self, t: float) -> list[Box3D]:
-        """Every box at time ``t``: the town's, then the additions; standing on the terrain if any."""
-        boxes = self.town.boxes_at(t) + list(self.extra_boxes) + [v.at(t) for v in self.extra_moving]
-        if self.terrain is None or not boxes:
-            return boxes
-        xs = np.array([b.x for b in boxes])
-        ys = np.array([b.y for b in boxes])
-        base = self.terrain.height(xs, ys)
+        """Every box at time ``t``: the town's, then the additions; standing on the terrain if any.
+        Static boxes are lifted once (:attr:`_static`); only the moving ones per frame."""
+        moving = [v.at(t) for v in self.town.moving]
+        extra_moving = [v.at(t) for v in self.extra_moving]
+        if self.terrain is None:
+            return self.town.boxes + moving + list(self.extra_boxes) + extra_moving
+        town_static, extra_static = self._static
+        return town_static + self._lift(moving) + extra_static + self._lift(extra_moving)
+
+    @functools.cached_property
+    def _static(self) -> tuple[list[Box3D], list[Box3D]]:
+        return self._lift(list(self.town.boxes)), self._lift(list(self.extra_boxes))
+
+    def _lift(self, boxes: list[Box3D]) -> list[Box3D]:
+        if not boxes:
+            return []
+        base = self.terrain.height(np.array([b.x for b in boxes]), np.array([b.y for b in boxes]))
         out = []
         for b, z in zip(boxes, base, strict=True):
             if b.kind == "building":  # foundations: the lowest corner, so no building floats on a slope
