@@ -407,7 +407,8 @@ def test_robustness_summary_keeps_each_rows_miou_and_drop_and_mrr_by_hand():
     assert skipped["rigs_skipped"] == "no renderer" and "rigs" not in skipped
 
 
-def test_report_adds_the_vector_map_column_when_records_carry_it(tmp_path):
+def _report_with_vectors(tmp_path, vector) -> str:
+    """The report of a one-variant experiment whose two records carry ``vector(ap)`` (ap 0.25 / 0.15)."""
     (tmp_path / "tiny.yaml").write_text(TINY)
     (tmp_path / "v.yaml").write_text("base: tiny.yaml\nseeds: [0, 1]\nvariants:\n  - {name: a}\n")
     exp = load_experiment(tmp_path / "v.yaml")
@@ -415,8 +416,29 @@ def test_report_adds_the_vector_map_column_when_records_carry_it(tmp_path):
     for seed, ap in ((0, 0.25), (1, 0.15)):
         path = tmp_path / "results" / "v" / "a" / f"seed{seed}.json"
         record = json.loads(path.read_text())
-        record["metrics"]["vector"] = {"map": ap}
+        record["metrics"]["vector"] = vector(ap)
         path.write_text(json.dumps(record))
-    text = report_experiment(exp, tmp_path / "results")[0].read_text()
+    return report_experiment(exp, tmp_path / "results")[0].read_text()
+
+
+def test_report_adds_the_vector_map_column_when_records_carry_it(tmp_path):
+    text = _report_with_vectors(tmp_path, lambda ap: {"map": ap})
     assert "| variant | n | mIoU | divider IoU | ped_crossing IoU | boundary IoU | vector mAP |" in text
     assert "| a | 2 | 25.0 ± 7.1 | 25.0 ± 7.1 | 25.0 ± 7.1 | 25.0 ± 7.1 | 20.0 ± 7.1 |" in text
+
+
+def test_report_adds_the_vector_table_with_both_aps_and_the_source(tmp_path):
+    def vector(ap):
+        return {
+            "map": ap + 0.05,
+            "ap_class": {"divider": ap, "ped_crossing": None, "boundary": ap + 0.1},
+            "thresholds": [0.5, 1.0, 1.5],
+            "source": "heads",
+            "hdmapnet": {"map": ap / 2},
+            "vectoriser": {"map": ap - 0.05},
+        }
+
+    text = _report_with_vectors(tmp_path, vector)
+    assert "| variant | n | source | divider AP | ped_crossing AP | boundary AP | mAP | HDMapNet mAP |" in text
+    # a class with no ground truth is "-"; HDMapNet's 12.5 / 7.5; the vectoriser on the same logits 20 / 10
+    assert "| a | 2 | heads | 20.0 ± 7.1 | - | 30.0 ± 7.1 | 25.0 ± 7.1 | 10.0 ± 3.5 | 15.0 ± 7.1 |" in text

@@ -73,4 +73,6 @@ def test_eval_reports_vector_ap_and_the_ground_truth_scores_near_one(tmp_path):
     v = m["vector"]
     assert v["source"] == "vectoriser" and v["thresholds"] == [0.5, 1.0, 1.5]
     assert set(v["ap"]) == {"divider", "ped_crossing", "boundary"} and v["map"] > 0.85
-    assert "Vector AP" in (out / "metrics.md").read_text()
+    assert v["hdmapnet"]["thresholds"] == [0.2, 0.5, 1.0] and v["hdmapnet"]["map"] > 0.85  # its own AP too
+    md = (out / "metrics.md").read_text()
+    assert "Vector AP" in md and "HDMapNet's own AP" in md

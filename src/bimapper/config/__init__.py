@@ -34,6 +34,7 @@ from bimapper.config.schema import (
     ModelConfig,
     SyntheticConfig,
     TrainConfig,
+    VectorHeadConfig,
 )
 from bimapper.config.typed import from_data, to_data
 
@@ -54,6 +55,7 @@ __all__ = [
     "RESOLVED_CONFIG_NAME",
     "SyntheticConfig",
     "TrainConfig",
+    "VectorHeadConfig",
     "CamPlaneConfig",
     "Config",
     "DataConfig",

@@ -413,6 +413,34 @@ class TemporalConfig:
 
 
 @dataclass
+class VectorHeadConfig:
+    """HDMapNet's instance-embedding and direction heads on the BEV decoder (docs/MODEL.md, "Vector
+    maps"; issue 37): each an up path of its own from the decoder's trunk, as HDMapNet's BEV encoder.
+    Defaults are HDMapNet's published values (embedding 16, discriminative margins 0.5 / 3.0, 36
+    direction bins, DBSCAN eps 1.5 with 50 samples); the loss weights are in ``loss``."""
+
+    enabled: bool = False
+    embedding_dim: int = 16
+    direction_bins: int = 36  # bins of 360 / bins degrees; the head has bins + 1 channels (0: no line)
+    delta_v: float = 0.5  # pull: embeddings within delta_v of their instance mean cost nothing
+    delta_d: float = 3.0  # push: instance means 2 * delta_d apart cost nothing
+    cluster_eps: float = 1.5  # DBSCAN radius in embedding space (post-processing)
+    cluster_min_samples: int = 50  # DBSCAN core-point count, in full-grid pixels
+
+    def validate(self, key: str) -> None:
+        if self.embedding_dim < 1 or self.direction_bins < 4 or self.direction_bins % 2:
+            raise ConfigError(
+                f"{key}: embedding_dim >= 1 and an even direction_bins >= 4 expected, "
+                f"got {self.embedding_dim} / {self.direction_bins}"
+            )
+        if not (0 < self.delta_v < self.delta_d) or self.cluster_eps <= 0 or self.cluster_min_samples < 1:
+            raise ConfigError(
+                f"{key}: 0 < delta_v < delta_d, cluster_eps > 0 and cluster_min_samples >= 1 expected, got "
+                f"{self.delta_v} / {self.delta_d} / {self.cluster_eps} / {self.cluster_min_samples}"
+            )
+
+
+@dataclass
 class ModelConfig:
     """The network. ``name`` picks a registered model (``bimapper``, ``gv_only``, ``lv_only``)."""
 
@@ -426,6 +454,7 @@ class ModelConfig:
     fusion: FusionConfig = field(default_factory=FusionConfig)
     decoder: DecoderConfig = field(default_factory=DecoderConfig)
     temporal: TemporalConfig = field(default_factory=TemporalConfig)
+    vector: VectorHeadConfig = field(default_factory=VectorHeadConfig)
 
 
 @dataclass
@@ -437,6 +466,11 @@ class LossConfig:
     asl_type: Literal["ce", "bce"] = "ce"  # bce: the released code's form
     asl_weight: float = 1.0
     aml_weight: float = 0.1
+    # HDMapNet's instance and direction losses (model.vector.enabled; HDMapNet's scales 1 / 1 / 0.2)
+    embed_var_weight: float = 1.0
+    embed_dist_weight: float = 1.0
+    embed_reg_weight: float = 0.001  # the discriminative loss's pull of instance means to the origin
+    direction_weight: float = 0.2
 
 
 @dataclass

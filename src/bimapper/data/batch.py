@@ -29,6 +29,8 @@ BEV_GT = "bev_gt"
 BEV_VALID = "bev_valid"
 CAMPLANE_GT = "camplane_gt"
 CAMPLANE_VALID = "camplane_valid"
+BEV_INSTANCE = "bev_instance"
+BEV_DIRECTION = "bev_direction"
 META = "meta"
 
 
@@ -37,7 +39,7 @@ class FieldSpec:
     """One tensor of a sample: axes (names or fixed sizes, no batch axis), dtype family, doc."""
 
     dims: tuple[str | int, ...]
-    dtype: str  # "uint8" | "float" | "bool" | "onehot" (uint8, bool or float holding 0/1)
+    dtype: str  # "uint8" | "int" | "float" | "bool" | "onehot" (uint8, bool or float holding 0/1)
     required: bool
     doc: str
 
@@ -53,9 +55,16 @@ SCHEMA: dict[str, FieldSpec] = {
     BEV_VALID: FieldSpec(("Y", "X"), "bool", False, "BEV cells that count in losses and metrics"),
     CAMPLANE_GT: FieldSpec(("N", "C", "Xc", "Zc"), "float", False, "soft camera-plane ground truth (ASL)"),
     CAMPLANE_VALID: FieldSpec(("N", "Xc", "Zc"), "bool", False, "camera-plane cells inside the mapped area"),
+    BEV_INSTANCE: FieldSpec(("Y", "X"), "int", False, "map instance id per BEV cell (0 none; vector heads)"),
+    BEV_DIRECTION: FieldSpec(("Y", "X"), "uint8", False, "forward direction bin 1..bins per cell (0 none)"),
 }
 META_KEYS = ("sample_token", "map_id", "camera_names", "dataset")
-_PAIRED = ((IMAGES_IPM, INTRINSICS_IPM), (BEV_GT, BEV_VALID), (CAMPLANE_GT, CAMPLANE_VALID))
+_PAIRED = (
+    (IMAGES_IPM, INTRINSICS_IPM),
+    (BEV_GT, BEV_VALID),
+    (CAMPLANE_GT, CAMPLANE_VALID),
+    (BEV_INSTANCE, BEV_DIRECTION),
+)
 
 
 def _dtype_ok(t: torch.Tensor, family: str) -> bool:
@@ -65,6 +74,8 @@ def _dtype_ok(t: torch.Tensor, family: str) -> bool:
         return t.is_floating_point()
     if family == "bool":
         return t.dtype == torch.bool
+    if family == "int":
+        return t.dtype in (torch.int32, torch.int64)
     return t.dtype in (torch.uint8, torch.bool) or t.is_floating_point()
 
 

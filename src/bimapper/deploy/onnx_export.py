@@ -9,8 +9,11 @@ camera count (give another vehicle's cameras through a camera-slot map, :mod:`bi
 | ``intrinsics`` | ``(B, N, 3, 3)`` K for that image size | float32 |
 | ``ego_T_cam`` | ``(B, N, 4, 4)`` camera -> ego | float32 |
 
-and its output ``bev_logits (B, K, Y, X)`` float32 on the model's BEV grid. The file's metadata
-(``bimapper`` key, JSON) holds the camera slots, input size, class names and grid.
+and its output ``bev_logits (B, K, Y, X)`` float32 on the model's BEV grid; a model with HDMapNet's
+vector heads (``model.vector``) also outputs ``embedding (B, E, Y, X)`` and ``direction_logits
+(B, D + 1, Y, X)``, which :meth:`OnnxPredictor.vectors` post-processes in numpy exactly as the
+PyTorch path does (a streaming export carries the BEV logits and the state only). The file's
+metadata (``bimapper`` key, JSON) holds the camera slots, input size, class names and grid.
 Needs the ``deploy`` extra (onnx, onnxscript, onnxruntime).
 """
 
@@ -25,6 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from bimapper.config.typed import to_data
 from bimapper.data.batch import check_calibration
 from bimapper.errors import BimapperError, ConfigError
 
@@ -42,6 +46,7 @@ __all__ = [
 ]
 
 INPUT_NAMES = ("images", "intrinsics", "ego_T_cam")
+VECTOR_OUTPUTS = ("embedding", "direction_logits")  # a model with the vector heads (model.vector)
 STREAM_INPUTS = ("state", "prev_T_cur", "reset")  # a temporal model's extra inputs (its output: "new_state")
 OPSET = 18
 
@@ -63,9 +68,12 @@ class ExportModule(nn.Module):
         super().__init__()
         self.model = model.eval()
 
-    def forward(self, images: torch.Tensor, intrinsics: torch.Tensor, ego_T_cam: torch.Tensor) -> torch.Tensor:
+    def forward(self, images: torch.Tensor, intrinsics: torch.Tensor, ego_T_cam: torch.Tensor):
         batch = {"images": images, "intrinsics": intrinsics, "ego_T_cam": ego_T_cam}
-        return self.model(batch)["bev_logits"].float()
+        out = self.model(batch)
+        if getattr(self.model, "vector_on", False):
+            return out["bev_logits"].float(), out["embedding"].float(), out["direction_logits"].float()
+        return out["bev_logits"].float()
 
 
 class StreamingExportModule(nn.Module):
@@ -114,6 +122,11 @@ def onnx_metadata(predictor: Any) -> dict[str, Any]:
         "output": "bev_logits",
         "trained_rig": predictor.rig.to_dict(),
         **(
+            {"vector_heads": to_data(predictor.cfg.model.vector), "outputs": ["bev_logits", *VECTOR_OUTPUTS]}
+            if getattr(predictor.model, "vector_on", False) and not getattr(predictor.model, "temporal", False)
+            else {}
+        ),
+        **(
             {
                 "temporal": True,
                 "stream_inputs": list(STREAM_INPUTS),
@@ -151,6 +164,8 @@ def export_predictor(predictor: Any, out: str | Path, opset: int = OPSET) -> Pat
         names, outputs = names + list(STREAM_INPUTS), outputs + ["new_state"]
     else:
         module = ExportModule(predictor.model).eval()
+        if getattr(predictor.model, "vector_on", False):
+            outputs = outputs + list(VECTOR_OUTPUTS)
     dynamic = {name: {0: batch} for name in names}
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(out.name + ".tmp")
@@ -228,12 +243,22 @@ class OnnxPredictor:
         logits, new_state = self.session.run(["bev_logits", "new_state"], feed)
         return logits, new_state
 
+    def outputs(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> dict[str, np.ndarray]:
+        """Every output of a single-frame export by name (``bev_logits`` and, with the vector heads,
+        ``embedding`` and ``direction_logits``)."""
+        if self.meta.get("temporal"):
+            raise ConfigError("OnnxPredictor.outputs: this export streams (model.temporal); use step with its state")
+        names = self.meta.get("outputs", ["bev_logits"])
+        return dict(zip(names, self.session.run(names, self._camera_feed(images, intrinsics, ego_T_cam)), strict=True))
+
     def vectors(self, images: np.ndarray, intrinsics: np.ndarray, ego_T_cam: np.ndarray) -> list[list]:
-        """The map of each batch item as polylines (ego frame, metres): onnxruntime's logits, then the
-        vectoriser in numpy (no torch), the same post-processing as ``bimapper predict``."""
+        """The map of each batch item as polylines (ego frame, metres): onnxruntime's outputs, then the
+        post-processing in numpy (no torch), the same as ``bimapper predict``: the vector heads' where the
+        export has them, else the vectoriser."""
+        from bimapper.config import VectorHeadConfig, from_data
         from bimapper.data.classes import CLASS_SETS, get_class_set
         from bimapper.geometry import BEVGrid
-        from bimapper.vectors import vectorize
+        from bimapper.vectors import HEAD_KEYS, predicted_polylines
 
         grid = BEVGrid(**self.meta["grid"])
         name = self.meta.get("class_set") or next(  # exports before the class-set name: by the channel names
@@ -242,5 +267,16 @@ class OnnxPredictor:
         if name is None:
             raise BimapperError(f"ONNX metadata: no class set has the channels {self.meta['classes']}")
         classes = get_class_set(name)
-        probs = 1.0 / (1.0 + np.exp(-self.logits(images, intrinsics, ego_T_cam).astype(np.float64)))
-        return [vectorize(p.astype(np.float32), grid, classes) for p in probs]
+        out = self.outputs(images, intrinsics, ego_T_cam)
+        head_cfg = from_data(VectorHeadConfig, self.meta["vector_heads"]) if "vector_heads" in self.meta else None
+        probs = 1.0 / (1.0 + np.exp(-out["bev_logits"].astype(np.float64)))
+        return [
+            predicted_polylines(
+                p.astype(np.float32),
+                grid,
+                classes,
+                {k: out[k][b] for k in HEAD_KEYS if k in out} or None,
+                head_cfg,
+            )
+            for b, p in enumerate(probs)
+        ]

@@ -56,10 +56,11 @@ def evaluate(
     batches = progress(loader, desc=f"eval {split}", unit="batch")
     vectors = None
     provider = gt_provider(cfg) if classes.protocol == "hdmapnet" else None
-    if provider is not None:  # vector AP from the vectoriser's polylines (bimapper.vectors.evaluate)
+    if provider is not None:  # vector AP, vectoriser or heads (bimapper.vectors.evaluate)
+        from bimapper.metrics.vector_ap import thresholds_for
         from bimapper.vectors.evaluate import VectorEvaluation
 
-        vectors = VectorEvaluation(provider, classes, grid)
+        vectors = VectorEvaluation(provider, classes, grid, thresholds_for(grid), head_cfg=cfg.model.vector)
     result = accumulate(None if gt_as_pred else predictor, batches, BEVMetrics(classes, grid), vectors)
     res = grid.res[0]
     if predictor is not None and not gt_as_pred:
@@ -104,7 +105,7 @@ def accumulate(
             logits = out["bev_logits"].float()
         metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
         if vectors is not None:
-            vectors.update(batch, logits.cpu())
+            vectors.update(batch, logits.cpu(), None if predictor is None else out)
     result = metrics.compute()
     if vectors is not None:
         result["vector"] = vectors.compute()
@@ -236,17 +237,33 @@ def metrics_markdown(m: dict[str, Any], classes: ClassSet) -> str:
     ]
     if "vector" in m:
         v = m["vector"]
-        ts = [f"{t:g}" for t in v["thresholds"]]
-        lines += [
-            f"Vector AP (%, MapTR's protocol: Chamfer thresholds {' / '.join(ts)} m, polylines from the "
-            f"{v['source']}; crossings as {v['crossings']}):",
-            "",
-            "| | " + " | ".join(f"{n} AP@{t}" for n in v["ap"] for t in ts) + " | mAP |",
-            "|---" * (1 + len(v["ap"]) * len(ts) + 1) + "|",
-            f"| {label} | " + " | ".join(_pct(v["ap"][n][t]) for n in v["ap"] for t in ts) + f" | {_pct(v['map'])} |",
-            "",
-        ]
+        lines += _ap_table(
+            v,
+            label,
+            f"Vector AP (%, MapTR's protocol: Chamfer thresholds {{ts}} m, polylines from the {v['source']}; "
+            f"crossings as {v['crossings']}):",
+        )
+        if "hdmapnet" in v:
+            lines += _ap_table(
+                v["hdmapnet"],
+                label,
+                "HDMapNet's own AP (%, its evaluation code's definition: instance masks, clamped Chamfer "
+                "thresholds {ts} m, per-sample AP at recalls 0.1-1.0; not comparable with the row above):",
+            )
     return "\n".join(lines)
+
+
+def _ap_table(v: dict, label: str, title: str) -> list[str]:
+    """A one-row markdown table of per-class, per-threshold AP and the mAP, under ``title``."""
+    ts = [f"{t:g}" for t in v["thresholds"]]
+    return [
+        title.format(ts=" / ".join(ts)),
+        "",
+        "| | " + " | ".join(f"{n} AP@{t}" for n in v["ap"] for t in ts) + " | mAP |",
+        "|---" * (1 + len(v["ap"]) * len(ts) + 1) + "|",
+        f"| {label} | " + " | ".join(_pct(v["ap"][n][t]) for n in v["ap"] for t in ts) + f" | {_pct(v['map'])} |",
+        "",
+    ]
 
 
 def _pct(value: float | None) -> str:

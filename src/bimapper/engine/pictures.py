@@ -131,7 +131,7 @@ def draw_drive(
 def sample_polylines(cfg: Config, batch: dict, outputs: dict, index: int = 0) -> tuple[list, list] | None:
     """(ground-truth, predicted) polylines of sample ``index`` of a batch, ego frame; None where the
     dataset has no map vectors or the class set is not the HDMapNet protocol."""
-    from bimapper.vectors import vectorize
+    from bimapper.vectors import HEAD_KEYS, predicted_polylines
     from bimapper.vectors.evaluate import ground_truth_polylines
 
     provider, classes, grid = gt_provider(cfg), get_class_set(cfg.data.classes), cfg.grid.build()
@@ -139,4 +139,6 @@ def sample_polylines(cfg: Config, batch: dict, outputs: dict, index: int = 0) ->
         return None
     sample = {"ego_pose": batch["ego_pose"][index].cpu(), "meta": batch["meta"][index]}
     probs = outputs["bev_logits"][index].float().sigmoid().cpu().numpy()
-    return ground_truth_polylines(provider, sample, grid), vectorize(probs, grid, classes)
+    heads = {k: outputs[k][index].float().cpu().numpy() for k in HEAD_KEYS if k in outputs} or None
+    pred = predicted_polylines(probs, grid, classes, heads, cfg.model.vector)
+    return ground_truth_polylines(provider, sample, grid), pred

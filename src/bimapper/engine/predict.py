@@ -163,9 +163,11 @@ class Predictor:
         probs = logits.softmax(0).cpu().numpy()
         vectors: tuple = ()
         if self.classes.protocol == "hdmapnet":
-            from bimapper.vectors import vectorize
+            from bimapper.vectors import HEAD_KEYS, predicted_polylines
 
-            vectors = tuple(vectorize(torch.sigmoid(logits).cpu().numpy(), self.grid, self.classes))
+            heads = {k: out[k][0].float().cpu().numpy() for k in HEAD_KEYS if k in out} or None
+            sig = torch.sigmoid(logits).cpu().numpy()
+            vectors = tuple(predicted_polylines(sig, self.grid, self.classes, heads, self.cfg.model.vector))
         return Prediction(probs, probs.argmax(0).astype(np.uint8), self.classes, self.grid, vectors)
 
     def stream(self, batches) -> Iterator[Prediction]:

@@ -132,6 +132,7 @@ def report_experiment(exp: Experiment, results: str | Path = "results") -> tuple
         if with_ap:  # MapTR's vector AP of the vectoriser's polylines (records since 2026-12-20)
             cells.append(_stat([m["vector"]["map"] for m in recs if m.get("vector", {}).get("map") is not None]))
         lines.append("| " + " | ".join(cells) + " |")
+    lines += _vector_table(exp, fresh)
     if exp.robustness:
         lines += _robustness_table(exp, fresh)
     stale = [f"{name} seed {r['seed']}" for name, recs in rows.items() for r in recs if r["_stale"]]
@@ -169,6 +170,40 @@ def _machine(record: dict[str, Any]) -> str:
         return "not recorded (records before 2026-12-18)"
     host = f", host {m['host']}" if m.get("host") else ""
     return f"{m.get('cpu')} x {m.get('cores')}{host}, torch {m.get('torch')}"
+
+
+def _vector_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """Per variant: which path made the polylines, MapTR's AP per class and mAP, and HDMapNet's own mAP
+    (records carrying ``vector.hdmapnet``, since issue 37's heads); mean ± std over seeds, in %."""
+    vec = {
+        n: [r["metrics"]["vector"] for r in recs if "hdmapnet" in r["metrics"].get("vector", {})]
+        for n, recs in fresh.items()
+    }
+    if not any(vec.values()):
+        return []
+    names = next(list(v[0]["ap_class"]) for v in vec.values() if v)
+    thresholds = next(v[0]["thresholds"] for v in vec.values() if v)
+    lines = [
+        "",
+        f"Vector maps: MapTR's AP (Chamfer thresholds {' / '.join(f'{t:g}' for t in thresholds)} m) per class and "
+        "mAP, and HDMapNet's own mAP (its definition; not comparable with MapTR's), of the polylines from the "
+        "vectoriser or from the instance and direction heads (`source`; a heads model's logits also go through "
+        "the vectoriser: the last column); in %.",
+        "",
+        "| variant | n | source | " + " | ".join(f"{n} AP" for n in names) + " | mAP | HDMapNet mAP | "
+        "vectoriser mAP, same checkpoint |",
+        "|" + "---|" * (6 + len(names)),
+    ]
+    for name, vs in vec.items():
+        if not vs:
+            continue
+        cells = [name, str(len(vs)), "/".join(sorted({v["source"] for v in vs}))]
+        cells += [_stat([v["ap_class"][n] for v in vs if v["ap_class"].get(n) is not None]) for n in names]
+        cells.append(_stat([v["map"] for v in vs if v.get("map") is not None]))
+        cells.append(_stat([v["hdmapnet"]["map"] for v in vs if v["hdmapnet"].get("map") is not None]))
+        cells.append(_stat([v["vectoriser"]["map"] for v in vs if v.get("vectoriser", {}).get("map") is not None]))
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
 
 
 def _robustness_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> list[str]:

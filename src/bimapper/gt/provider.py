@@ -28,7 +28,7 @@ from bimapper.data.classes import get_class_set
 from bimapper.errors import BatchError, ConfigError
 from bimapper.files import process_alive, write_error
 from bimapper.gt.camplane import camplane_gt, reference_camplane_gt
-from bimapper.gt.raster import one_hot, rasterise
+from bimapper.gt.raster import direction_raster, one_hot, rasterise
 from bimapper.gt.vectors import MapVector, MapVectorizer
 from bimapper.maps import MapSource
 
@@ -75,6 +75,9 @@ class GTProvider:
         self.map_settings = dict(map_settings or {})
         self._vectorizers: dict[str, MapVectorizer] = {}
         self.cache = Path(cfg.gt.cache) if cfg.gt.cache else None
+        # the vector heads' targets (instance ids and direction bins) travel only when a model trains them
+        self.vector_targets = cfg.model.vector.enabled
+        self.direction_bins = cfg.model.vector.direction_bins
 
     def vectorizer(self, map_id: str) -> MapVectorizer:
         """The (per-map, built once) vectorizer of ``map_id``."""
@@ -106,13 +109,19 @@ class GTProvider:
         return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
     def compute(self, sample: Mapping[str, Any]) -> dict[str, np.ndarray]:
-        """Targets of one sample, computed: ``bev_index``, ``instances``, ``camplane``, ``camplane_valid``."""
+        """Targets of one sample, computed: ``bev_index``, ``instances``, ``camplane``, ``camplane_valid``
+        and, with the vector heads on, ``direction`` (:func:`bimapper.gt.raster.direction_raster`)."""
         pose = _array(sample["ego_pose"]).astype(np.float64)
         ego_T_cam = _tensor(sample["ego_T_cam"]).to(torch.float64)
         mv = self.vectorizer(sample["meta"]["map_id"])
-        index, instances = rasterise(
-            mv.vectors(pose, self.grid.extent), self.grid, self.cfg.gt.line_width, self.num_classes
-        )
+        vectors = mv.vectors(pose, self.grid.extent)
+        index, instances = rasterise(vectors, self.grid, self.cfg.gt.line_width, self.num_classes)
+        extra = {}
+        if self.vector_targets:
+            extra["direction"] = direction_raster(
+                vectors, self.grid, index, self.cfg.gt.line_width, self.direction_bins
+            )
+            extra["direction_bins"] = np.int32(self.direction_bins)
         if self.cfg.gt.asl_gt == "reference":
             plane, valid = reference_camplane_gt(one_hot(index, self.num_classes), ego_T_cam, self.plane, self.grid)
         else:
@@ -126,7 +135,7 @@ class GTProvider:
                 self.cfg.gt.camplane_supersample,
                 self.num_classes,
             )
-        return {"bev_index": index, "instances": instances, "camplane": plane, "camplane_valid": valid}
+        return {"bev_index": index, "instances": instances, "camplane": plane, "camplane_valid": valid, **extra}
 
     def path(self, key: str) -> Path:
         assert self.cache is not None
@@ -138,17 +147,24 @@ class GTProvider:
             return self.compute(sample)
         path = self.path(self.key(sample))
         cached = self.read(path) if path.is_file() else None
-        if cached is not None:
+        if cached is not None and self._direction_ok(cached):
             return cached
         out = self.compute(sample)
         self.store(path, out)
         out["camplane"] = out["camplane"].astype(np.float16).astype(np.float32)  # exactly what a reload gives
         return out
 
+    def _direction_ok(self, targets: Mapping[str, np.ndarray]) -> bool:
+        """Whether cached targets serve this provider: with the vector heads on, the entry needs its
+        direction raster at this bin count (an entry written without one is computed again)."""
+        if not self.vector_targets:
+            return True
+        return "direction" in targets and int(targets.get("direction_bins", -1)) == self.direction_bins
+
     def prepare(self, sample: Mapping[str, Any]) -> bool:
         """Compute and store the sample's targets unless the cache has them; True when computed."""
         path = self.path(self.key(sample))
-        if path.is_file() and self.read(path) is not None:
+        if path.is_file() and (cached := self.read(path)) is not None and self._direction_ok(cached):
             return False
         self.store(path, self.compute(sample))
         return True
@@ -159,12 +175,15 @@ class GTProvider:
         entry is then computed again and replaced, since a cache entry is a function of its key."""
         try:
             with np.load(path) as f:
-                return {
+                out = {
                     "bev_index": f["bev_index"],
                     "instances": f["instances"],
                     "camplane": f["camplane"].astype(np.float32),
                     "camplane_valid": f["camplane_valid"],
                 }
+                if "direction" in f.files:
+                    out["direction"], out["direction_bins"] = f["direction"], f["direction_bins"]
+                return out
         except Exception as exc:  # truncated, not a zip, a missing array, unreadable
             log.warning("GT cache entry %s is unreadable (%s: %s); computing it again", path, type(exc).__name__, exc)
             return None
@@ -185,6 +204,7 @@ class GTProvider:
     def store(path: Path, out: Mapping[str, np.ndarray]) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.npz")
+        extra = {k: out[k] for k in ("direction", "direction_bins") if k in out}
         try:
             np.savez_compressed(
                 tmp,
@@ -192,6 +212,7 @@ class GTProvider:
                 instances=out["instances"],
                 camplane=out["camplane"].astype(np.float16),
                 camplane_valid=out["camplane_valid"],
+                **extra,
             )
             os.replace(tmp, path)
         except OSError as exc:  # a full disk: one line naming the folder, no temp file left
@@ -208,6 +229,9 @@ class GTProvider:
         out["bev_valid"] = torch.ones(self.grid.shape, dtype=torch.bool)
         out["camplane_gt"] = torch.from_numpy(np.ascontiguousarray(t["camplane"], dtype=np.float32))
         out["camplane_valid"] = torch.from_numpy(np.ascontiguousarray(t["camplane_valid"]))
+        if self.vector_targets:
+            out["bev_instance"] = torch.from_numpy(np.ascontiguousarray(t["instances"], dtype=np.int32))
+            out["bev_direction"] = torch.from_numpy(np.ascontiguousarray(t["direction"], dtype=np.uint8))
         return out
 
 

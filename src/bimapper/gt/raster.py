@@ -5,6 +5,11 @@ coordinates ``floor((coord - min) / res)``; OpenCV paints a thickness-t line t +
 round caps. Overlap filter: each class is drawn again at ``thickness + 4``, and a pixel of a
 lower-priority class inside the wide band of a higher one is erased (priority boundary >
 ped_crossing > divider), so classes are mutually exclusive. Background = no class.
+
+Direction targets (HDMapNet's direction head, :func:`direction_raster`): every segment of every
+vector drawn at the same thickness with its direction bin, ``1 + round(angle / (360 / bins)) mod
+bins`` of the segment's ego-frame angle ``atan2(dy, dx)`` (x forward, y left; bin 1 = +x, angles
+counter-clockwise), a pixel keeping the bin of a vector of its final class (0 elsewhere).
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import numpy as np
 from bimapper.geometry import BEVGrid
 from bimapper.gt.vectors import MapVector
 
-__all__ = ["rasterise", "one_hot", "PRIORITY"]
+__all__ = ["rasterise", "direction_raster", "direction_bin", "one_hot", "PRIORITY"]
 
 PRIORITY = (3, 2, 1)  # boundary > ped_crossing > divider (class channels)
 
@@ -73,6 +78,35 @@ def rasterise(
             cv2.polylines(drawn, [line], False, instance, thickness=thickness)
         ids[index == c] = drawn[index == c]
     return index, ids
+
+
+def direction_bin(dxy: np.ndarray, bins: int = 36) -> np.ndarray:
+    """Direction bins ``1..bins`` of ego-frame steps ``(..., 2)`` (dx, dy): bin 1 points along +x."""
+    angle = np.degrees(np.arctan2(dxy[..., 1], dxy[..., 0])) % 360.0
+    return (np.floor(angle / (360.0 / bins) + 0.5).astype(np.int64) % bins) + 1
+
+
+def direction_raster(
+    vectors: list[MapVector], grid: BEVGrid, index: np.ndarray, thickness: int = 5, bins: int = 36
+) -> np.ndarray:
+    """Forward direction bin per pixel ``(Y, X)`` uint8 (0 = none) for the class map ``index`` of
+    :func:`rasterise` (module docstring); the reverse direction is ``bin + bins / 2`` (mod bins)."""
+    out = np.zeros(grid.shape, np.uint8)
+    by_class = _class_pixels(vectors, grid)
+    metric = {}
+    for v in vectors:
+        metric.setdefault(v.cls, []).append(v.points)
+    for c, (lines, _) in by_class.items():
+        drawn = np.zeros(grid.shape, np.uint8)
+        for pix, pts in zip(lines, metric[c], strict=True):
+            if len(pix) < 2:
+                continue
+            steps = direction_bin(np.diff(pts, axis=0), bins)
+            for k in range(len(pix) - 1):
+                p, q = pix[k], pix[k + 1]
+                cv2.line(drawn, (int(p[0]), int(p[1])), (int(q[0]), int(q[1])), int(steps[k]), thickness=thickness)
+        out[index == c] = drawn[index == c]
+    return out
 
 
 def one_hot(index: np.ndarray, num_classes: int) -> np.ndarray:

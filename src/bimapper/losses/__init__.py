@@ -9,6 +9,7 @@ from bimapper.data.classes import get_class_set
 from bimapper.errors import ConfigError
 from bimapper.losses.aml import aml_losses, aml_schedule, mutual_loss
 from bimapper.losses.terms import asl_loss, bev_bce
+from bimapper.losses.vector import direction_loss, discriminative_loss
 
 __all__ = ["BiMapperLoss", "aml_losses", "aml_schedule", "asl_loss", "bev_bce", "bev_pos_weights", "mutual_loss"]
 
@@ -31,13 +32,17 @@ class BiMapperLoss:
 
     ``loss(outputs, batch, epoch)`` with ``epoch`` 0-based (the AML schedule). Terms: ``bev`` always;
     ``asl`` when the model has camera-plane logits and the batch has targets; ``aml_lv_to_gv`` /
-    ``aml_gv_to_lv`` per the AML schedule at ``epoch``.
+    ``aml_gv_to_lv`` per the AML schedule at ``epoch``; ``embed_var`` / ``embed_dist`` /
+    ``embed_reg`` / ``direction`` when the model has the vector heads (HDMapNet's losses,
+    :mod:`bimapper.losses.vector`) and the batch has their targets.
     """
 
     def __init__(self, cfg: Config) -> None:
         self.pos_weight = bev_pos_weights(cfg)
         self.loss_cfg = cfg.loss
         self.aml_cfg = cfg.model.aml
+        self.vector_cfg = cfg.model.vector
+        self.foreground = get_class_set(cfg.data.classes).scored
 
     def __call__(self, outputs: dict[str, torch.Tensor], batch: dict, epoch: int) -> dict[str, torch.Tensor]:
         lc = self.loss_cfg
@@ -56,5 +61,24 @@ class BiMapperLoss:
             for name, value in aml_losses(outputs, epoch, self.aml_cfg).items():
                 terms[name] = value
                 total = total + lc.aml_weight * value
+        if "embedding" in outputs and "bev_instance" in batch:
+            vc = self.vector_cfg
+            embed = discriminative_loss(
+                outputs["embedding"],
+                batch["bev_instance"],
+                batch["bev_gt"].argmax(1),
+                self.foreground,
+                vc.delta_v,
+                vc.delta_d,
+            )
+            terms["direction"] = direction_loss(outputs["direction_logits"], batch["bev_direction"])
+            total = total + lc.direction_weight * terms["direction"]
+            for name, weight in (
+                ("var", lc.embed_var_weight),
+                ("dist", lc.embed_dist_weight),
+                ("reg", lc.embed_reg_weight),
+            ):
+                terms[f"embed_{name}"] = embed[name]
+                total = total + weight * embed[name]
         terms["loss"] = total
         return terms

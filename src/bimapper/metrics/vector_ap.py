@@ -37,11 +37,20 @@ __all__ = [
     "chamfer_distance",
     "match_sample",
     "resample_polyline",
+    "thresholds_for",
+    "ap_summary",
 ]
 
 POINTS = 100
 THRESHOLDS = (0.5, 1.0, 1.5)
 WIDE_THRESHOLDS = (1.0, 1.5, 2.0)  # StreamMapNet, 100 x 50 m
+
+
+def thresholds_for(grid) -> tuple[float, ...]:
+    """The AP thresholds of a BEV grid's range: StreamMapNet's for ranges beyond 60 x 30 m
+    (100 x 50 m), MapTR's otherwise."""
+    x0, x1, y0, y1 = grid.extent
+    return WIDE_THRESHOLDS if (x1 - x0) > 60.0 + 1e-6 or (y1 - y0) > 30.0 + 1e-6 else THRESHOLDS
 
 
 @dataclass(frozen=True)
@@ -143,14 +152,22 @@ class VectorAPAccumulator:
                 tp = np.concatenate(self._tp.get((c, t), [np.zeros(0, bool)]))
                 value = average_precision(scores, tp, self._n_gt.get(c, 0))
                 ap[name][f"{t:g}"] = None if math.isnan(value) else value
-        per_class = {
-            n: (None if any(x is None for x in v.values()) else float(np.mean(list(v.values())))) for n, v in ap.items()
-        }
-        valid = [v for v in per_class.values() if v is not None]
         return {
-            "ap": ap,
-            "ap_class": per_class,
-            "map": float(np.mean(valid)) if valid else None,
-            "thresholds": list(self.thresholds),
+            **ap_summary(ap, self.thresholds),
             "n_gt": {name: self._n_gt.get(c, 0) for c, name in self.classes.items()},
         }
+
+
+def ap_summary(ap: dict[str, dict[str, float | None]], thresholds) -> dict:
+    """``{'ap', 'ap_class', 'map', 'thresholds'}`` of per-class, per-threshold AP: a class's mean over
+    the thresholds (None when any is None), and the mean over the classes that have one."""
+    per_class = {
+        n: (None if any(x is None for x in v.values()) else float(np.mean(list(v.values())))) for n, v in ap.items()
+    }
+    valid = [v for v in per_class.values() if v is not None]
+    return {
+        "ap": ap,
+        "ap_class": per_class,
+        "map": float(np.mean(valid)) if valid else None,
+        "thresholds": list(thresholds),
+    }

@@ -11,6 +11,9 @@
 | ``camplane_logits`` | ``(B, N, K, Xc/4, Zc/4)`` ASL logits | LV stream, ASL on |
 | ``aml_gv_logits`` / ``aml_lv_logits`` | ``(B, 2, Y/2, X/2)`` foreground/background | AML on |
 | ``lv_asl_fg_prob`` | ``(B, 1, Y/2, X/2)`` merged ASL foreground probability | ``aml.lv_teacher: asl`` |
+| ``embedding`` | ``(B, E, Y, X)`` HDMapNet instance embedding | ``model.vector`` on |
+| ``direction_logits`` | ``(B, D + 1, Y, X)`` direction bins (0: no line) | ``model.vector`` on |
+| ``memory`` | the state to carry (dict) | ``model.temporal`` on |
 
 No randomness beyond dropout in training mode, no state kept between calls.
 """
@@ -119,6 +122,7 @@ class BiMapper(nn.Module):
         aml_heads: tuple[nn.Module, nn.Module] | None = None,
         memory: nn.Module | None = None,
         max_jump_m: float = 15.0,
+        vector_heads: nn.Module | None = None,
     ) -> None:
         super().__init__()
         assert gv is not None or lv is not None, "a model needs at least one stream"
@@ -137,6 +141,9 @@ class BiMapper(nn.Module):
         self.temporal = memory is not None
         if memory is not None:
             self.memory, self.max_jump_m = memory, max_jump_m
+        self.vector_on = vector_heads is not None
+        if vector_heads is not None:
+            self.vector_heads = vector_heads
 
     def _remember(self, x: torch.Tensor, batch: dict, memory: dict | None) -> tuple[torch.Tensor, dict]:
         """``x`` fused with the carried ``memory`` (``{"state", "pose", "keys"}`` of the previous step,
@@ -198,7 +205,10 @@ class BiMapper(nn.Module):
 
     def _decoded(self, out: dict[str, torch.Tensor], x: torch.Tensor) -> dict[str, torch.Tensor]:
         x = F.interpolate(x, size=self.grid.shape, mode="bilinear", align_corners=False)
-        out["bev_logits"] = self.decoder(x)
+        x1, x3 = self.decoder.trunk(x)
+        out["bev_logits"] = self.decoder.up(x1, x3, self.grid.shape)
+        if self.vector_on:
+            out.update(self.vector_heads(x1, x3, self.grid.shape))
         if self.aml_on:
             out["aml_gv_logits"] = self.aml_gv_head(out["gv_bev"])
             out["aml_lv_logits"] = self.aml_lv_head(out["lv_bev"])
@@ -236,4 +246,11 @@ def build_model(cfg: Config, rig: Rig | None = None) -> BiMapper:
         from bimapper.models.temporal import BEVMemory
 
         memory = BEVMemory(c, cfg.grid.build().scaled(2), m.temporal.kind)
-    return BiMapper(cfg.grid.build(), gv, lv, m.fusion, merge, decoder, heads, memory, m.temporal.max_jump_m)
+    vector_heads = None
+    if m.vector.enabled:  # after the memory, for the same reason
+        from bimapper.models.vector_heads import VectorHeads
+
+        vector_heads = VectorHeads(m.decoder, m.vector)
+    return BiMapper(
+        cfg.grid.build(), gv, lv, m.fusion, merge, decoder, heads, memory, m.temporal.max_jump_m, vector_heads
+    )
