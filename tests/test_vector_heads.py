@@ -150,3 +150,24 @@ def test_heads_are_built_last_and_every_model_outputs_them():
             load_config("tiny-cpu", ["model.vector.enabled=true", f"model.name={name}", "model.aml.mode=off"])
         )
         assert model.vector_on
+
+
+def test_a_gt_cache_entry_written_without_directions_is_completed_when_the_heads_need_them(tmp_path):
+    from bimapper.engine.data import make_dataset
+    from bimapper.engine.pictures import gt_provider
+
+    sets = [
+        "data.synthetic.scenes={train: 1, val: 1, test: 1}",
+        "data.synthetic.frames=1",
+        "data.synthetic.towns={train: 1, val: 1, test: 1}",
+        f"gt.cache={tmp_path / 'gt'}",
+    ]
+    plain = gt_provider(load_config("tiny-cpu", sets))
+    sample = make_dataset(load_config("tiny-cpu", [*sets, "gt.cache=null"]), "train").dataset[0]
+    assert "direction" not in plain.targets(sample)  # written without
+    heads = gt_provider(load_config("tiny-cpu", [*sets, "model.vector.enabled=true"]))
+    assert heads.key(sample) == plain.key(sample)  # the same entry
+    t = heads.targets(sample)
+    assert t["direction"].shape == t["bev_index"].shape and np.array_equal(t["direction"] > 0, t["bev_index"] > 0)
+    assert np.array_equal(heads.read(heads.path(heads.key(sample)))["direction"], t["direction"])  # stored now
+    assert "direction" in plain.targets(sample)  # and a plain reader still reads the entry

@@ -189,3 +189,31 @@ def test_the_export_streams_scene_by_scene_for_a_temporal_model(nusc_overrides):
         carried = model(collate([ds[1]]), first["memory"])["bev_logits"]
         fresh = model(collate([ds[1]]))["bev_logits"]
     assert not torch.allclose(carried, fresh)
+
+
+def test_the_export_trains_the_vector_heads(nusc_overrides, tmp_path):
+    """nuScenes (its export, through the devkit) gives the heads their targets: instance ids and the
+    direction bins of the map vectors; one training step with their losses is finite and reaches them."""
+    import torch
+
+    from bimapper.config import load_config
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset
+    from bimapper.losses import BiMapperLoss
+    from bimapper.models import build_model
+
+    sets = [*nusc_overrides, "model.vector.enabled=true", "gt.line_width=2", f"gt.cache={tmp_path / 'gt'}"]
+    cfg = load_config("tiny-cpu", sets)
+    batch = collate([make_dataset(cfg, "train")[0]])
+    on_line = batch["bev_direction"] > 0
+    assert on_line.any() and torch.equal(on_line, batch["bev_gt"].argmax(1) > 0)  # a bin on every map cell
+    assert torch.equal(batch["bev_instance"] > 0, on_line)
+    torch.manual_seed(0)
+    model = build_model(cfg)
+    terms = BiMapperLoss(cfg)(model(batch), batch, 0)
+    assert all(torch.isfinite(terms[k]) for k in ("direction", "embed_var", "embed_dist", "loss"))
+    terms["loss"].backward()
+    assert model.vector_heads.embed.head.weight.grad.abs().sum() > 0
+    assert model.vector_heads.direction.head.weight.grad.abs().sum() > 0
+    again = collate([make_dataset(cfg, "train")[0]])  # from the GT cache now: the same targets
+    assert torch.equal(again["bev_direction"], batch["bev_direction"])
