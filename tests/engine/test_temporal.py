@@ -78,3 +78,22 @@ def test_a_temporal_model_trains_streaming_and_evaluates_with_its_state_carried(
     assert scene_lengths(cfg, "train") == [3, 3]
     with pytest.raises(ConfigError, match="Cam2BEV's samples are single frames"):
         scene_lengths(load_config("cam2bev-tiny", ["model.temporal.enabled=true"]), "train")
+
+
+def test_the_memory_restarts_after_a_time_gap_beyond_the_bound(tiny_overrides):
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset
+
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "model.temporal.enabled=true", "model.temporal.max_gap_s=1.0"])
+    ds = make_dataset(cfg, "val")
+    first, second = collate([ds[0]]), collate([ds[1]])
+    assert [first["meta"][0]["timestamp"], second["meta"][0]["timestamp"]] == [0.0, 0.5]  # 2 Hz keyframes
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()
+    with torch.no_grad():
+        state = model(first)["memory"]
+        carried = model(second, state)["bev_logits"]
+        fresh = model(second)["bev_logits"]
+        second["meta"][0]["timestamp"] = 1.6  # the next frame, but 1.6 s later: a dropped stream
+        late = model(second, state)["bev_logits"]
+    assert not torch.allclose(carried, fresh) and torch.allclose(late, fresh, atol=1e-6)

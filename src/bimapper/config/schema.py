@@ -401,15 +401,19 @@ class TemporalConfig:
     issue 36): the previous frame's state warped into the current ego frame and fused by ``kind``
     (``convgru``: StreamMapNet's ConvGRU; ``concat``: BEVDet4D's concatenation). Trained in streaming
     order (each batch slot walks one scene frame by frame, the state carried and detached between
-    steps); the state restarts at a scene change, a frame gap, or a jump over ``max_jump_m``."""
+    steps); the state restarts at a scene change, a frame gap, a jump over ``max_jump_m`` or a time
+    gap over ``max_gap_s`` between the samples' timestamps (``meta["timestamp"]``, seconds)."""
 
     enabled: bool = False
     kind: Literal["convgru", "concat"] = "convgru"
     max_jump_m: float = 15.0
+    max_gap_s: float = 1.5  # three nuScenes keyframes (2 Hz): a longer gap is a dropped stream
 
     def validate(self, key: str) -> None:
         if not self.max_jump_m > 0:
             raise ConfigError(f"{key}.max_jump_m: must be positive, got {self.max_jump_m}")
+        if not self.max_gap_s > 0:
+            raise ConfigError(f"{key}.max_gap_s: must be positive, got {self.max_gap_s}")
 
 
 @dataclass

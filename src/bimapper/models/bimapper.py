@@ -123,6 +123,7 @@ class BiMapper(nn.Module):
         memory: nn.Module | None = None,
         max_jump_m: float = 15.0,
         vector_heads: nn.Module | None = None,
+        max_gap_s: float = 1.5,
     ) -> None:
         super().__init__()
         assert gv is not None or lv is not None, "a model needs at least one stream"
@@ -140,7 +141,7 @@ class BiMapper(nn.Module):
             self.aml_gv_head, self.aml_lv_head = aml_heads
         self.temporal = memory is not None
         if memory is not None:
-            self.memory, self.max_jump_m = memory, max_jump_m
+            self.memory, self.max_jump_m, self.max_gap_s = memory, max_jump_m, max_gap_s
         self.vector_on = vector_heads is not None
         if vector_heads is not None:
             self.vector_heads = vector_heads
@@ -148,10 +149,11 @@ class BiMapper(nn.Module):
     def _remember(self, x: torch.Tensor, batch: dict, memory: dict | None) -> tuple[torch.Tensor, dict]:
         """``x`` fused with the carried ``memory`` (``{"state", "pose", "keys"}`` of the previous step,
         or None); returns the new state and the memory to carry. A slot restarts where its sample is
-        not the next frame of the same scene, or the ego jumped more than ``max_jump_m``."""
+        not the next frame of the same scene, the ego jumped more than ``max_jump_m``, or more than
+        ``max_gap_s`` seconds passed between the two samples' ``meta["timestamp"]`` (where both have one)."""
         b = x.shape[0]
         metas = batch.get("meta") or [{}] * b
-        keys = [(m.get("dataset"), m.get("split"), m.get("scene"), m.get("frame")) for m in metas]
+        keys = [(m.get("dataset"), m.get("split"), m.get("scene"), m.get("frame"), m.get("timestamp")) for m in metas]
         pose = batch["ego_pose"]
         if memory is None or memory["state"].shape[0] != b:
             state = self.memory(x, None, None)
@@ -160,7 +162,11 @@ class BiMapper(nn.Module):
             jump = torch.linalg.norm(rel[:, :2, 2], dim=1) > self.max_jump_m
             follows = torch.tensor(
                 [
-                    k[3] is not None and p[:3] == k[:3] and p[3] is not None and k[3] == p[3] + 1
+                    k[3] is not None
+                    and p[:3] == k[:3]
+                    and p[3] is not None
+                    and k[3] == p[3] + 1
+                    and (k[4] is None or p[4] is None or 0 <= k[4] - p[4] <= self.max_gap_s)
                     for k, p in zip(keys, memory["keys"], strict=True)
                 ],
                 device=x.device,
@@ -252,5 +258,15 @@ def build_model(cfg: Config, rig: Rig | None = None) -> BiMapper:
 
         vector_heads = VectorHeads(m.decoder, m.vector)
     return BiMapper(
-        cfg.grid.build(), gv, lv, m.fusion, merge, decoder, heads, memory, m.temporal.max_jump_m, vector_heads
+        cfg.grid.build(),
+        gv,
+        lv,
+        m.fusion,
+        merge,
+        decoder,
+        heads,
+        memory,
+        m.temporal.max_jump_m,
+        vector_heads,
+        m.temporal.max_gap_s,
     )

@@ -112,6 +112,7 @@ class NuScenesDataset(Dataset):
                         "split": self.split,
                         "scene": scene["name"],
                         "frame": frame,
+                        "timestamp": sample["timestamp"] * 1e-6,  # seconds (the devkit's microseconds)
                     },
                 }
             )

@@ -163,6 +163,7 @@ def sample_geometry(cfg: Config, split: str, scene: int, frame: int) -> dict[str
             "split": split,
             "scene": scene,
             "frame": frame,
+            "timestamp": frame * SceneConfig.frame_dt,  # seconds since the scene's first keyframe (2 Hz)
         },
     }
 
