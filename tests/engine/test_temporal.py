@@ -97,3 +97,17 @@ def test_the_memory_restarts_after_a_time_gap_beyond_the_bound(tiny_overrides):
         second["meta"][0]["timestamp"] = 1.6  # the next frame, but 1.6 s later: a dropped stream
         late = model(second, state)["bev_logits"]
     assert not torch.allclose(carried, fresh) and torch.allclose(late, fresh, atol=1e-6)
+
+
+def test_bench_latency_times_the_memory_per_frame_beside_the_single_frame(capsys):
+    from bimapper.cli import main
+
+    args = ["bench", "latency", "--config", "tiny-cpu", "--backends", "eager,memory", "--repeats", "2", "--warmup", "0"]
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "memory" in text and "per frame against eager single-frame" in text and "(other model)" in text
+    from bimapper.bench.latency import time_latency
+
+    f = time_latency(load_config("tiny-cpu"), repeats=2, warmup=0, backends=("eager", "memory"))
+    assert set(f["median_s"]) == {"eager", "memory"} and f["memory_cost"] > -1 and not f["model_temporal"]
+    assert set(f["max_abs_diff_vs_eager"]) == {"eager"}

@@ -1,5 +1,8 @@
 """Batch-1 inference latency of one model in PyTorch eager, ``torch.compile`` and onnxruntime, timed
-alternately in one process (``bimapper bench latency``, docs/PERFORMANCE.md).
+alternately in one process (``bimapper bench latency``, docs/PERFORMANCE.md); ``memory``: the same
+model's per-frame cost with the BEV memory (``model.temporal``, a streaming step with the state
+carried) beside its single-frame eager cost, so the memory's price per frame is a ratio of two
+medians from one run.
 
 The model is a checkpoint's, or built from a config with random weights (latency does not depend on
 the weights). Every backend gets the same inputs (grey images, the trained rig's calibration); the
@@ -23,7 +26,23 @@ from bimapper.errors import ConfigError
 
 __all__ = ["BACKENDS", "time_latency"]
 
-BACKENDS = ("eager", "compile", "onnxruntime")
+BACKENDS = ("eager", "memory", "compile", "onnxruntime")
+
+
+def _memory_pair(predictor):
+    """(single-frame model, the same model with the BEV memory), sharing every other weight: a model
+    without memory gets one (random memory weights; latency does not depend on them), a temporal
+    model gives its memory-less twin."""
+    from bimapper.models import build_model
+
+    cfg, rig, model = predictor.cfg, predictor.rig, predictor.model
+    flag = not getattr(model, "temporal", False)
+    other = build_model(with_overrides(cfg, [f"model.temporal.enabled={str(flag).lower()}"]), rig).to(
+        next(model.parameters()).device
+    )
+    other.load_state_dict(model.state_dict(), strict=False)  # the memory's weights exist on one side only
+    other.eval()
+    return (model, other) if flag else (other, model)
 
 
 def _predictor(cfg: Config | None, checkpoint: str | None, device: str = "cpu"):
@@ -55,7 +74,8 @@ def time_latency(
         raise ConfigError(f"--backends: {unknown} unknown; backends: {', '.join(BACKENDS)}")
     torch.set_num_threads(threads)
     predictor = _predictor(cfg, checkpoint, device)
-    module = ExportModule(predictor.model).eval()
+    plain, with_memory = _memory_pair(predictor) if "memory" in backends else (predictor.model, None)
+    module = ExportModule(plain).eval()
     inputs = tuple(t.to(device) for t in example_inputs(predictor, 1))
     sync = torch.cuda.synchronize if torch.device(device).type == "cuda" else (lambda: None)
 
@@ -74,6 +94,21 @@ def time_latency(
             return numpy(module(*inputs))
 
     runners["eager"] = eager
+    diffs_skip = set()
+    if with_memory is not None:  # one streaming step per frame: warp the carried state, fuse, decode
+        batch = dict(zip(("images", "intrinsics", "ego_T_cam"), inputs, strict=True))
+        mem = with_memory.memory
+        carried = {"state": torch.zeros(1, mem.channels, *mem.grid.shape, device=device)}
+        pose = torch.eye(3, dtype=torch.float64, device=device)[None]
+        keep = torch.zeros(1, dtype=torch.bool, device=device)
+
+        def streamed() -> np.ndarray:
+            with torch.no_grad():
+                logits, carried["state"] = with_memory.step(batch, carried["state"], pose, keep)
+                return numpy(logits)
+
+        runners["memory"] = streamed
+        diffs_skip.add("memory")  # another model (the memory changes the map): no parity to report
     if "compile" in backends:
         start = time.perf_counter()
         try:
@@ -115,7 +150,7 @@ def time_latency(
         except Exception as exc:
             notes["onnxruntime"] = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0][:200] if str(exc) else ''}"
     times: dict[str, list[float]] = {name: [] for name in runners}
-    diffs = {name: float(np.abs(run() - reference).max()) for name, run in runners.items()}
+    diffs = {name: float(np.abs(run() - reference).max()) for name, run in runners.items() if name not in diffs_skip}
     for i in range(warmup + repeats):
         for name, run in runners.items():  # alternately, so drifting machine load hits every backend alike
             start = time.perf_counter()
@@ -126,6 +161,7 @@ def time_latency(
     h, w = predictor.cfg.data.image_size_hw
     return {
         "model": predictor.cfg.model.name,
+        "model_temporal": bool(getattr(predictor.model, "temporal", False)),
         "config": predictor.cfg.name,
         "checkpoint": checkpoint or "",
         "cameras": len(predictor.rig),
@@ -135,6 +171,11 @@ def time_latency(
         "torch": torch.__version__,
         "device": device,
         "median_s": {name: statistics.median(v) for name, v in times.items()},
+        **(
+            {"memory_cost": statistics.median(times["memory"]) / statistics.median(times["eager"]) - 1}
+            if "memory" in times
+            else {}
+        ),
         "max_abs_diff_vs_eager": diffs,
         "setup_s": setup_s,
         "not_run": notes,

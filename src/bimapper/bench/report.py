@@ -27,7 +27,7 @@ class BenchOptions:
     split: str = "train"
     trunks: tuple[str, ...] = ("efficientnet_b0", "regnetx_004", "regnetx_002")
     checkpoint: str | None = None  # 'latency': a trained checkpoint instead of the config's random weights
-    backends: tuple[str, ...] = ("eager", "compile", "onnxruntime")  # 'latency'
+    backends: tuple[str, ...] = ("eager", "memory", "compile", "onnxruntime")  # 'latency'
     compare: tuple[str, ...] = ()  # 'train': overrides of setting B (A is the config as given)
 
 
@@ -146,10 +146,16 @@ def _latency(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
         f"{'backend':<14}{'median ms':>11}{'vs eager':>10}{'max |logit diff|':>18}",
     ]
     for name, sec in f["median_s"].items():
-        diff = f["max_abs_diff_vs_eager"][name]
-        lines.append(f"{name:<14}{sec * 1e3:>11.1f}{eager / sec:>9.2f}x{diff:>18.2e}")
+        diff = f["max_abs_diff_vs_eager"].get(name)
+        shown = f"{diff:>18.2e}" if diff is not None else f"{'(other model)':>18}"
+        lines.append(f"{name:<14}{sec * 1e3:>11.1f}{eager / sec:>9.2f}x{shown}")
     for name, why in f["not_run"].items():
         lines.append(f"{name:<14} not run: {why}")
+    if "memory_cost" in f:
+        lines.append(
+            f"the BEV memory ({'the model' if f['model_temporal'] else 'added to the model'}, one streaming step "
+            f"per frame) costs {100 * f['memory_cost']:+.1f}% per frame against eager single-frame"
+        )
     return "\n".join(lines), f
 
 

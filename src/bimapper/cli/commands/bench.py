@@ -31,8 +31,9 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--backends",
-        default="eager,compile,onnxruntime",
-        help="'latency': comma-separated backends to time (default %(default)s; eager always runs)",
+        default="eager,memory,compile,onnxruntime",
+        help="'latency': comma-separated backends to time (default %(default)s; eager always runs; memory: the "
+        "per-frame streaming step with the BEV memory)",
     )
     parser.add_argument(
         "--compare",
