@@ -111,3 +111,68 @@ def test_bench_latency_times_the_memory_per_frame_beside_the_single_frame(capsys
     f = time_latency(load_config("tiny-cpu"), repeats=2, warmup=0, backends=("eager", "memory"))
     assert set(f["median_s"]) == {"eager", "memory"} and f["memory_cost"] > -1 and not f["model_temporal"]
     assert set(f["max_abs_diff_vs_eager"]) == {"eager"}
+
+
+def test_clips_are_whole_consecutive_frames_of_each_slot():
+    from bimapper.engine.module import split_frames
+
+    s = StreamSampler([5] * 4, slots=2, seed=0, clip=2)
+    order = list(s)
+    assert len(order) == 2 * 10  # each slot walks 2 scenes of 5 frames: 10, five whole clips
+    assert len(list(StreamSampler([5] * 4, slots=2, seed=0, clip=3))) == 2 * 9  # cut to 3 whole clips
+    batch = {"images": torch.tensor(order[:4]), "meta": [{"i": i} for i in order[:4]]}  # one clip: 2 frames x 2 slots
+    first, second = split_frames(batch, 2)
+    assert [m["i"] for m in first["meta"]] == first["images"].tolist() == order[:2]
+    assert (second["images"] - first["images"]).tolist() == [1, 1]  # each slot's next frame
+    with pytest.raises(ValueError, match="walks of 10 frames are shorter than a clip of 11"):
+        list(StreamSampler([5] * 4, slots=2, clip=11))
+
+
+def test_a_clip_back_propagates_through_the_carried_state(tiny_overrides):
+    """Two frames as one clip: the same losses as streaming them one by one, but the second frame's
+    loss now reaches the first frame's computation through the state (truncated BPTT)."""
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset
+    from bimapper.engine.module import clip_forward
+    from bimapper.losses import BiMapperLoss
+
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "model.temporal.enabled=true", "model.temporal.clip=2"])
+    ds = make_dataset(cfg, "train")
+    clip = collate([ds[0], ds[1]])  # scene 0, frames 0 and 1: one slot, frame-major
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()  # eval: no dropout, BatchNorm fixed, so both ways compute the same
+    loss = BiMapperLoss(cfg)
+    terms, memory = clip_forward(model.forward, loss, clip, None, 2, 0)
+    terms["loss"].backward()
+    bptt = {n: p.grad.clone() for n, p in model.named_parameters() if p.grad is not None}
+    model.zero_grad()
+    streamed, state = [], None
+    for frame in (collate([ds[0]]), collate([ds[1]])):  # one-frame gradients: the state detached
+        t, state = clip_forward(model.forward, loss, frame, state, 1, 0)
+        state = {**state, "state": state["state"].detach()}
+        streamed.append(t["loss"])
+    (sum(streamed) / 2).backward()
+    assert float(terms["loss"].detach()) == pytest.approx(float(sum(streamed).detach() / 2), rel=1e-5)
+    one = {n: p.grad for n, p in model.named_parameters() if p.grad is not None}
+    before = [n for n in bptt if n.startswith("merge.")]  # the features the memory takes in, frame by frame
+    assert before and all(not torch.allclose(bptt[n], one[n]) for n in before)
+    assert memory["state"].requires_grad  # the caller detaches it between clips
+
+
+def test_a_temporal_model_trains_on_clips(tiny_overrides, tmp_path):
+    from bimapper.engine import train
+
+    sets = [
+        *tiny_overrides,
+        "model.temporal.enabled=true",
+        "model.temporal.clip=2",
+        "data.synthetic.frames=3",
+        "data.synthetic.cache=null",
+        "train.samples_per_epoch=4",
+        "train.epochs=1",
+    ]
+    trainer, task = train(load_config("tiny-cpu", sets), tmp_path / "run", enable_progress_bar=False)
+    assert trainer.global_step == 1  # 2 slots x 2 frames: one clip, one optimiser step
+    assert not task._memory["state"].requires_grad  # detached between clips
+    rows = (tmp_path / "run" / "csv" / "metrics.csv").read_text()
+    assert "train/loss" in rows

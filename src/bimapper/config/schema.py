@@ -408,12 +408,17 @@ class TemporalConfig:
     kind: Literal["convgru", "concat"] = "convgru"
     max_jump_m: float = 15.0
     max_gap_s: float = 1.5  # three nuScenes keyframes (2 Hz): a longer gap is a dropped stream
+    # training clips of this many consecutive frames per slot, back-propagated through (truncated BPTT:
+    # the state is detached only between clips); 1 = StreamMapNet's one-frame gradients
+    clip: int = 1
 
     def validate(self, key: str) -> None:
         if not self.max_jump_m > 0:
             raise ConfigError(f"{key}.max_jump_m: must be positive, got {self.max_jump_m}")
         if not self.max_gap_s > 0:
             raise ConfigError(f"{key}.max_gap_s: must be positive, got {self.max_gap_s}")
+        if self.clip < 1:
+            raise ConfigError(f"{key}.clip: frames per training clip, at least 1, got {self.clip}")
 
 
 @dataclass

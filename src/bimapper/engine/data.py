@@ -64,10 +64,12 @@ class BiMapperData(L.LightningDataModule):
         rank, world = self._rank_world()
         if self.cfg.model.temporal.enabled:
             lengths = scene_lengths(self.cfg, "train")
+            clip = self.cfg.model.temporal.clip
             sampler = StreamSampler(
-                lengths, self.per_device, self.cfg.seed, self.cfg.train.samples_per_epoch, rank, world
+                lengths, self.per_device, self.cfg.seed, self.cfg.train.samples_per_epoch, rank, world, clip=clip
             )
-            return self._loader(ds, sampler, sampler.generator)
+            # a clip of T frames is one batch of T x slots samples, frame-major (engine/module.py splits it)
+            return self._loader(ds, sampler, sampler.generator, self.per_device * clip)
         sampler = EpochSampler(
             len(ds),
             self.cfg.train.samples_per_epoch,

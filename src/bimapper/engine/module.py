@@ -24,6 +24,8 @@ __all__ = [
     "BiMapperTask",
     "CHECKPOINT_KEY",
     "build_train_model",
+    "clip_forward",
+    "split_frames",
     "export_weights",
     "make_optimizer",
     "read_checkpoint",
@@ -50,6 +52,34 @@ def make_optimizer(model: torch.nn.Module, cfg: Config) -> torch.optim.Adam:
     t = cfg.train
     fused = t.precision not in ("16-mixed", "16")
     return torch.optim.Adam(model.parameters(), lr=t.lr, weight_decay=t.weight_decay, fused=fused)
+
+
+def split_frames(batch: dict, clip: int) -> list[dict]:
+    """A frame-major batch of ``clip`` x B samples -> ``clip`` batches of B (tensors along the batch axis,
+    ``meta`` lists alike): frame t of every slot in batch t."""
+    n = batch["images"].shape[0]
+    assert n % clip == 0, f"a clip batch of {n} samples is not {clip} frames of equal slots"
+    b = n // clip
+    return [
+        {k: (v[t * b : (t + 1) * b] if isinstance(v, (torch.Tensor, list)) else v) for k, v in batch.items()}
+        for t in range(clip)
+    ]
+
+
+def clip_forward(forward, loss_fn, batch: dict, memory: dict | None, clip: int, epoch: int):
+    """The loss terms of a temporal model over a training clip, and the memory after it. ``batch`` holds
+    ``clip`` consecutive frames of every slot, frame-major (:class:`bimapper.engine.sampling.StreamSampler`
+    with ``clip``); the state is carried from frame to frame *with* its graph, so one backward of the
+    mean loss reaches back through the whole clip (truncated back-propagation through time; the
+    caller detaches the state between clips). ``clip`` 1 is the one-frame streaming step."""
+    frames = split_frames(batch, clip)
+    total: dict[str, torch.Tensor] = {}
+    for frame in frames:
+        out = forward(frame, memory)
+        memory = out.pop("memory")
+        for name, value in loss_fn(out, frame, epoch).items():
+            total[name] = total[name] + value if name in total else value
+    return {name: value / clip for name, value in total.items()}, memory
 
 
 def _rng_state() -> dict[str, Any]:
@@ -100,14 +130,15 @@ class BiMapperTask(L.LightningModule):
         return self.model(batch)
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        if self.model.temporal:  # streaming: the state of the same slots one frame earlier, detached
-            out = self._train_forward(batch, self._memory)
-            mem = out.pop("memory")
+        if self.model.temporal:  # streaming: the state of the same slots one clip earlier, detached
+            losses, mem = clip_forward(
+                self._train_forward, self.loss, batch, self._memory, self.cfg.model.temporal.clip, self.current_epoch
+            )
             self._memory = {**mem, "state": mem["state"].detach()}
+            bs = batch["images"].shape[0] // self.cfg.model.temporal.clip
         else:
-            out = self._train_forward(batch)
-        losses = self.loss(out, batch, self.current_epoch)
-        bs = batch["images"].shape[0]
+            losses = self.loss(self._train_forward(batch), batch, self.current_epoch)
+            bs = batch["images"].shape[0]
         for name, value in losses.items():
             self.log(
                 f"train/{name}",

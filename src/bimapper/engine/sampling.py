@@ -102,7 +102,8 @@ class StreamSampler(_Seeded):
     ranks (rank ``r`` takes slots ``r * slots ...``), each slot's walk cut to the shortest so batches
     stay aligned, and to ``num_samples`` in all (rounded down to whole batches). Evaluation (no
     shuffle): the scenes in order, dealt the same way; with one slot every sample is seen once in
-    order.
+    order. With ``clip`` T > 1 every walk is cut to whole multiples of T, so T consecutive batches of
+    ``slots`` form one training clip (:func:`bimapper.engine.module.clip_forward`).
     """
 
     def __init__(
@@ -114,6 +115,7 @@ class StreamSampler(_Seeded):
         rank: int = 0,
         world: int = 1,
         shuffle: bool = True,
+        clip: int = 1,
     ) -> None:
         if len(lengths) < slots * world:
             raise ValueError(
@@ -124,7 +126,7 @@ class StreamSampler(_Seeded):
             starts.append(starts[-1] + n)
         self.scene_indices = [list(range(a, a + n)) for a, n in zip(starts, lengths, strict=True)]
         self.slots, self.seed, self.num_samples = slots, seed, num_samples
-        self.rank, self.world, self.shuffle = rank, world, shuffle
+        self.rank, self.world, self.shuffle, self.clip = rank, world, shuffle, clip
         self._start()
 
     def _walks(self) -> list[list[int]]:
@@ -137,6 +139,10 @@ class StreamSampler(_Seeded):
         steps = min(len(w) for w in walks)
         if self.num_samples:
             steps = min(steps, max(self.num_samples // lanes, 1))
+        if self.clip > 1:  # whole clips only (a training batch is ``clip`` consecutive streaming batches)
+            if steps < self.clip:
+                raise ValueError(f"StreamSampler: walks of {steps} frames are shorter than a clip of {self.clip}")
+            steps -= steps % self.clip
         return [w[:steps] for w in walks[self.rank * self.slots : (self.rank + 1) * self.slots]]
 
     def __iter__(self) -> Iterator[int]:
