@@ -1,14 +1,15 @@
 # Issue 36's evidence on today's (flat) world, 60 x 30 m: single frame against a BEV memory
 # (model.temporal: the ConvGRU over the previous frame's warped state, or BEVDet4D's concatenation),
-# trained in streaming order. The single-frame rows are Table 1's and the ground-plane runs (shared
-# records). Not yet here: the 100 x 50 m range rows and the robustness suite's frame_lost /
-# camera_crash with and without memory (docs/MODEL.md, "Temporal memory").
+# trained in streaming order. Every checkpoint is also scored under the robustness suite's
+# frame_lost and camera_crash (first 40 val samples; a temporal model streams them in order, its
+# memory carried). Not yet here: the 100 x 50 m range rows (docs/MODEL.md, "Temporal memory").
 #   bimapper experiment run experiments/temporal.yaml && bimapper experiment report experiments/temporal.yaml
 name: temporal
 description: "Single frame against a streaming BEV memory, flat world, 60 x 30 m, demo budget."
 base: synthetic-demo
 seeds: [0, 1, 2]
 split: val
+robustness: {suites: [corruptions], corruptions: [frame_lost, camera_crash], limit: 40}
 variants:
   - {name: bimapper, config: [models/bimapper]}
   - {name: bimapper-memory, config: [models/bimapper], set: [model.temporal.enabled=true], reference: bimapper}

@@ -442,3 +442,25 @@ def test_report_adds_the_vector_table_with_both_aps_and_the_source(tmp_path):
     assert "| variant | n | source | divider AP | ped_crossing AP | boundary AP | mAP | HDMapNet mAP |" in text
     # a class with no ground truth is "-"; HDMapNet's 12.5 / 7.5; the vectoriser on the same logits 20 / 10
     assert "| a | 2 | heads | 20.0 ± 7.1 | - | 30.0 ± 7.1 | 25.0 ± 7.1 | 10.0 ± 3.5 | 15.0 ± 7.1 |" in text
+
+
+def test_a_robustness_plan_can_name_the_corruptions_and_a_record_covers_it_only_with_them(tmp_path):
+    from bimapper.experiments.runner import _covers
+    from bimapper.experiments.spec import RobustnessPlan
+
+    (tmp_path / "tiny.yaml").write_text(TINY)
+    text = "base: tiny.yaml\nseeds: [0]\nrobustness: {suites: [corruptions], corruptions: [frame_lost, camera_crash]}\n"
+    (tmp_path / "c.yaml").write_text(text + "variants:\n  - {name: a}\n")
+    plan = load_experiment(tmp_path / "c.yaml").robustness
+    assert plan.corruptions == ("frame_lost", "camera_crash")
+    assert plan.as_dict() == {"suites": ["corruptions"], "limit": 40, "corruptions": ["frame_lost", "camera_crash"]}
+    assert RobustnessPlan(("rigs",), 40).as_dict() == {"suites": ["rigs"], "limit": 40}  # older plans read the same
+    rows = [{"corruption": c, "severity": 1, "miou": 0.2, "drop": 0.0} for c in ("frame_lost", "camera_crash")]
+    assert _covers({"suites": ["corruptions"], "limit": 40, "corruptions": rows}, plan)
+    assert not _covers({"suites": ["corruptions"], "limit": 40, "corruptions": rows[:1]}, plan)
+    assert not _covers({"suites": ["corruptions"], "limit": 40, "corruptions": rows}, RobustnessPlan(("corruptions",)))
+    (tmp_path / "bad.yaml").write_text(
+        "base: tiny.yaml\nseeds: [0]\nrobustness: {suites: [rigs], corruptions: [fog]}\nvariants:\n  - {name: a}\n"
+    )
+    with pytest.raises(ConfigError, match="robustness.corruptions: a subset of"):
+        load_experiment(tmp_path / "bad.yaml")

@@ -176,3 +176,25 @@ def test_a_temporal_model_trains_on_clips(tiny_overrides, tmp_path):
     assert not task._memory["state"].requires_grad  # detached between clips
     rows = (tmp_path / "run" / "csv" / "metrics.csv").read_text()
     assert "train/loss" in rows
+
+
+def test_the_robustness_suite_streams_a_temporal_model_through_the_named_corruptions(
+    tiny_overrides, tmp_path, monkeypatch
+):
+    import bimapper.robustness.suite as suite
+    from bimapper.engine.predict import Predictor
+    from bimapper.rigs import load_rig
+
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "model.temporal.enabled=true"])
+    predictor = Predictor(build_model(cfg).eval(), cfg, load_rig(cfg.data.rig), "fp32")
+    sizes = []
+    real = suite.collate
+    monkeypatch.setattr(suite, "collate", lambda chunk: (sizes.append(len(chunk)), real(chunk))[1])
+    options = suite.RobustnessOptions(("corruptions",), "val", 2, corruptions=("frame_lost", "camera_crash"))
+    record = suite.run_robustness(predictor, options, tmp_path / "rob", log=lambda m: None)
+    assert {r["corruption"] for r in record["corruptions"]} == {"frame_lost", "camera_crash"}
+    assert len(record["corruptions"]) == 6 and set(sizes) == {1}  # one frame per step, in order
+    with pytest.raises(ConfigError, match="corruptions: \\['fogg'\\] unknown"):
+        suite.run_robustness(
+            predictor, suite.RobustnessOptions(("corruptions",), "val", 1, corruptions=("fogg",)), tmp_path
+        )

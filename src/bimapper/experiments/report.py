@@ -216,12 +216,15 @@ def _robustness_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -
     rigs = [r["rig"] for r in first.get("rigs", [])]
     head = ["variant", "n", "nominal mIoU"] + (["mean rig drop"] + rigs if rigs else [])
     head += ["mRR"] if "mRR" in first else []
+    corr = list(dict.fromkeys(r["corruption"] for r in first.get("corruptions", [])))
+    head += [f"{c} drop" for c in corr]
     lines = [
         "",
         f"## Robustness ({', '.join(exp.robustness.suites)}; first {exp.robustness.limit} samples of `{exp.split}`)",
         "",
         "mIoU on the nominal rig, and the paired drop (points) on each held-out rig the model never saw, "
-        "the correct calibration given (docs/ROBUSTNESS.md defines the rigs); mean ± std over the n seeds.",
+        "the correct calibration given (docs/ROBUSTNESS.md defines the rigs), and per corruption the mean drop "
+        "over its three severities; mean ± std over the n seeds.",
         "",
         "| " + " | ".join(head) + " |",
         "|" + "---|" * len(head),
@@ -235,6 +238,9 @@ def _robustness_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -
             cells += [_stat([d[rig] for d in drops if rig in d]) for rig in rigs]
         if "mRR" in first:
             cells.append(_stat([s["mRR"] for s in ss if "mRR" in s]))
+        for c in corr:  # the mean drop over the three severities, per seed
+            per_seed = [[r["drop"] for r in s.get("corruptions", []) if r["corruption"] == c] for s in ss]
+            cells.append(_stat([statistics.fmean(d) for d in per_seed if d]))
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 

@@ -36,6 +36,7 @@ from bimapper.experiments.records import RecordError, read_record, seal
 from bimapper.experiments.spec import Experiment, RobustnessPlan, Variant, config_hash
 from bimapper.files import inside, write_text_atomic
 from bimapper.machine import describe_machine
+from bimapper.robustness.corruptions import CORRUPTIONS
 from bimapper.synthetic.cache import render_split
 from bimapper.synthetic.cache_info import render_settings
 from bimapper.synthetic.export.cached import cam2bev_export_folder, ensure_cam2bev_export
@@ -131,7 +132,12 @@ def _shared(results: Path, wanted: str, seed: int) -> tuple[Path, dict[str, Any]
 
 
 def _covers(summary: dict[str, Any], plan: RobustnessPlan) -> bool:
-    return summary.get("limit") == plan.limit and set(plan.suites) <= set(summary.get("suites", []))
+    if summary.get("limit") != plan.limit or not set(plan.suites) <= set(summary.get("suites", [])):
+        return False
+    if "corruptions" not in plan.suites:
+        return True
+    have = {r["corruption"] for r in summary.get("corruptions", [])}
+    return set(plan.corruptions or CORRUPTIONS) <= have
 
 
 def shareable_record(
@@ -194,7 +200,7 @@ def _robustness(run_dir: Path, plan: RobustnessPlan, split: str, echo: Callable[
 
     checkpoint = run_dir / "checkpoints" / "last.ckpt"
     predictor = Predictor.from_checkpoint(checkpoint)
-    options = RobustnessOptions(plan.suites, split, plan.limit)
+    options = RobustnessOptions(plan.suites, split, plan.limit, corruptions=plan.corruptions)
     record = run_robustness(
         predictor, options, run_dir / "robustness", log=lambda m: echo(f"  {m}"), checkpoint=str(checkpoint)
     )

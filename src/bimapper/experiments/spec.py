@@ -35,7 +35,7 @@ from bimapper.files import check_name, short
 __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_experiment"]
 
 _TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness", "reference"}
-_ROBUSTNESS_KEYS = {"suites", "limit"}
+_ROBUSTNESS_KEYS = {"suites", "limit", "corruptions"}
 _VARIANT_KEYS = {"name", "config", "set", "paper", "description", "reference", "budget"}
 
 
@@ -59,9 +59,13 @@ class RobustnessPlan:
 
     suites: tuple[str, ...] = ("rigs",)
     limit: int = 40
+    corruptions: tuple[str, ...] | None = None  # the corruption suite's subset; None = all
 
     def as_dict(self) -> dict[str, Any]:
-        return {"suites": list(self.suites), "limit": self.limit}
+        out: dict[str, Any] = {"suites": list(self.suites), "limit": self.limit}
+        if self.corruptions is not None:  # absent when all: records before the subset read the same
+            out["corruptions"] = list(self.corruptions)
+        return out
 
 
 @dataclass(frozen=True)
@@ -157,7 +161,19 @@ def _robustness(value: Any, where: str) -> RobustnessPlan | None:
     limit = value.get("limit", default.limit)
     if not isinstance(limit, int) or isinstance(limit, bool) or limit < 1:
         raise ConfigError(f"{where}.limit: expected a number of samples >= 1, got {limit!r}")
-    return RobustnessPlan(tuple(dict.fromkeys(suites)), limit)
+    corruptions = None
+    if "corruptions" in value:
+        from bimapper.robustness import CORRUPTIONS
+
+        corruptions = _strings(value["corruptions"], f"{where}.corruptions")
+        bad = sorted(set(corruptions) - set(CORRUPTIONS))
+        if bad or not corruptions or "corruptions" not in suites:
+            raise ConfigError(
+                f"{where}.corruptions: a subset of {list(CORRUPTIONS)} for the 'corruptions' suite, "
+                f"got {list(corruptions)}"
+            )
+        corruptions = tuple(dict.fromkeys(corruptions))
+    return RobustnessPlan(tuple(dict.fromkeys(suites)), limit, corruptions)
 
 
 def load_experiment(path: str | Path) -> Experiment:

@@ -57,6 +57,7 @@ class RobustnessOptions:
     limit: int | None = 40
     batch_size: int = 4
     seed: int = 0
+    corruptions: tuple[str, ...] | None = None  # the corruption suite's subset (None: all of CORRUPTIONS)
 
 
 Sample = dict[str, Any]
@@ -75,8 +76,11 @@ def _batches(samples: Iterable[Sample], size: int) -> Iterable[dict]:
 
 
 def score(predictor: Predictor, samples: Iterable[Sample], cfg: Config, batch_size: int = 4) -> dict[str, Any]:
-    """mIoU and per-class IoU of ``predictor`` on ``samples`` (dicts with targets), in batches."""
+    """mIoU and per-class IoU of ``predictor`` on ``samples`` (dicts with targets), in batches; a temporal
+    model streams them one by one in order, its memory carried from frame to frame (as ``eval`` does)."""
     classes = get_class_set(cfg.data.classes)
+    if getattr(predictor.model, "temporal", False):
+        batch_size = 1
     items = iter(samples)
     batches = iter(lambda: [s for _, s in zip(range(batch_size), items, strict=False)], [])
     out = accumulate(
@@ -190,7 +194,11 @@ def run_robustness(
         record["calibration"] = rows
     if "corruptions" in options.suites:
         rows = []
-        for name in CORRUPTIONS:
+        names = list(CORRUPTIONS) if options.corruptions is None else list(options.corruptions)
+        unknown = sorted(set(names) - set(CORRUPTIONS))
+        if unknown:
+            raise ConfigError(f"corruptions: {unknown} unknown; corruptions: {', '.join(CORRUPTIONS)}")
+        for name in names:
             for sev in SEVERITIES:
                 r = score(predictor, _corrupted(nominal, name, sev, options.seed), cfg, options.batch_size)
                 rows.append({"corruption": name, "severity": sev, **r, "drop": r["miou"] - clean})
