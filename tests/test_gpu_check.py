@@ -27,7 +27,7 @@ def test_the_dry_run_runs_every_stage_and_prints_one_table(work, tmp_path, capsy
     assert [r["what"].split(",")[0] for r in rows[:3]] == ["bimapper", "lss", "hdmapnet"]
     assert all(r["steps"] == 2 and r["samples_per_s"] > 0 for r in rows[:4])
     assert rows[4]["miou_device"] == rows[4]["miou_cpu"] and rows[4]["max_abs_logit_diff"] == 0.0
-    assert set(rows[5]["median_s"]) == {"eager", "onnxruntime"} and rows[6]["steps"] >= 1
+    assert set(rows[5]["median_s"]) == {"eager", "memory"} and rows[6]["steps"] >= 1
     assert out.count("| ok |") == 7 and "gpu-check on CPU (dry run, tiny preset)" in out
 
 

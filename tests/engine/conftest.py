@@ -31,3 +31,16 @@ def trained_run(tmp_path_factory, tiny_overrides):
     run = tmp_path_factory.mktemp("run")
     train(load_config("tiny-cpu", tiny_overrides), run, enable_progress_bar=False)
     return run
+
+
+@pytest.fixture(scope="session")
+def trained_onnx(trained_run, tmp_path_factory):
+    """The tiny run's checkpoint exported once through the CLI (``export-onnx``), shared by the ONNX tests."""
+    pytest.importorskip("onnxruntime", reason="the deploy extra (make install-dev installs it)")
+    from bimapper.cli import main
+
+    path = tmp_path_factory.mktemp("onnx") / "model.onnx"
+    assert (
+        main(["export-onnx", "--checkpoint", str(trained_run / "checkpoints" / "last.ckpt"), "--out", str(path)]) == 0
+    )
+    return path

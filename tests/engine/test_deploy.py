@@ -117,13 +117,10 @@ def test_robustness_refuses_bad_options(ckpt, tmp_path, capsys):
     assert "none.ckpt" in capsys.readouterr().err
 
 
-def test_onnx_export_matches_pytorch_for_two_calibrations(ckpt, predictor, val_sample, tmp_path, capsys):
-    pytest.importorskip("onnxruntime", reason="the deploy extra (make install-dev installs it)")
+def test_onnx_export_matches_pytorch_for_two_calibrations(trained_onnx, predictor, val_sample):
     from bimapper.deploy.onnx_export import OnnxPredictor
 
-    path = tmp_path / "model.onnx"
-    assert main(["export-onnx", "--checkpoint", str(ckpt), "--out", str(path)]) == 0
-    runtime = OnnxPredictor(path)
+    runtime = OnnxPredictor(trained_onnx)  # exported by the CLI's export-onnx (tests/engine/conftest.py)
     assert runtime.meta["camera_slots"] == list(predictor.rig.camera_names)
     other = apply_variant(predictor.rig, HELD_OUT_RIGS[-1]).resized(tuple(predictor.cfg.data.image_size_hw))
     calibrations = [
@@ -175,10 +172,10 @@ def test_onnx_export_matches_pytorch_for_two_calibrations(ckpt, predictor, val_s
             assert a_line.score == pytest.approx(t_line.score, abs=1e-4)
 
 
-def test_bench_latency_times_eager_and_onnxruntime_side_by_side(ckpt, tmp_path, capsys):
-    pytest.importorskip("onnxruntime", reason="the deploy extra (make install-dev installs it)")
+def test_bench_latency_times_eager_and_onnxruntime_side_by_side(ckpt, trained_onnx, tmp_path, capsys):
     out = tmp_path / "latency.json"
     args = ["bench", "latency", "--checkpoint", str(ckpt), "--backends", "eager,onnxruntime", "--repeats", "2"]
+    args += ["--onnx", str(trained_onnx)]  # that checkpoint's export, made once for the ONNX tests
     assert main([*args, "--warmup", "0", "--json", str(out)]) == 0
     text = capsys.readouterr().out
     assert "onnxruntime" in text and "vs eager" in text

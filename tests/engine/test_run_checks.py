@@ -230,14 +230,12 @@ def _bad(kind: str, k: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, tor
 
 
 @pytest.fixture(scope="module")
-def runtime_and_predictor(trained_run, tmp_path_factory):
-    pytest.importorskip("onnxruntime", reason="the deploy extra (make install-dev installs it)")
-    from bimapper.deploy.onnx_export import OnnxPredictor, export_predictor
+def runtime_and_predictor(trained_run, trained_onnx):
+    from bimapper.deploy.onnx_export import OnnxPredictor
     from bimapper.engine.predict import Predictor
 
     predictor = Predictor.from_checkpoint(trained_run / "checkpoints" / "last.ckpt")
-    path = export_predictor(predictor, tmp_path_factory.mktemp("onnx") / "model.onnx")
-    return OnnxPredictor(path), predictor
+    return OnnxPredictor(trained_onnx), predictor
 
 
 @pytest.mark.parametrize(("kind", "message"), BAD_CALIBRATION, ids=[k for k, _ in BAD_CALIBRATION])

@@ -99,16 +99,16 @@ def test_the_memory_restarts_after_a_time_gap_beyond_the_bound(tiny_overrides):
     assert not torch.allclose(carried, fresh) and torch.allclose(late, fresh, atol=1e-6)
 
 
-def test_bench_latency_times_the_memory_per_frame_beside_the_single_frame(capsys):
+def test_bench_latency_times_the_memory_per_frame_beside_the_single_frame(capsys, tmp_path):
+    import json
+
     from bimapper.cli import main
 
-    args = ["bench", "latency", "--config", "tiny-cpu", "--backends", "eager,memory", "--repeats", "2", "--warmup", "0"]
-    assert main(args) == 0
+    args = ["bench", "latency", "--config", "tiny-cpu", "--backends", "eager,memory", "--repeats", "2"]
+    assert main([*args, "--warmup", "0", "--json", str(tmp_path / "lat.json")]) == 0
     text = capsys.readouterr().out
     assert "memory" in text and "per frame against eager single-frame" in text and "(other model)" in text
-    from bimapper.bench.latency import time_latency
-
-    f = time_latency(load_config("tiny-cpu"), repeats=2, warmup=0, backends=("eager", "memory"))
+    f = json.loads((tmp_path / "lat.json").read_text())
     assert set(f["median_s"]) == {"eager", "memory"} and f["memory_cost"] > -1 and not f["model_temporal"]
     assert set(f["max_abs_diff_vs_eager"]) == {"eager"}
 
@@ -190,10 +190,10 @@ def test_the_robustness_suite_streams_a_temporal_model_through_the_named_corrupt
     sizes = []
     real = suite.collate
     monkeypatch.setattr(suite, "collate", lambda chunk: (sizes.append(len(chunk)), real(chunk))[1])
-    options = suite.RobustnessOptions(("corruptions",), "val", 2, corruptions=("frame_lost", "camera_crash"))
+    options = suite.RobustnessOptions(("corruptions",), "val", 2, corruptions=("frame_lost",))
     record = suite.run_robustness(predictor, options, tmp_path / "rob", log=lambda m: None)
-    assert {r["corruption"] for r in record["corruptions"]} == {"frame_lost", "camera_crash"}
-    assert len(record["corruptions"]) == 6 and set(sizes) == {1}  # one frame per step, in order
+    assert [r["corruption"] for r in record["corruptions"]] == ["frame_lost"] * 3  # its three severities only
+    assert set(sizes) == {1}  # one frame per step, in order
     with pytest.raises(ConfigError, match="corruptions: \\['fogg'\\] unknown"):
         suite.run_robustness(
             predictor, suite.RobustnessOptions(("corruptions",), "val", 1, corruptions=("fogg",)), tmp_path

@@ -52,10 +52,9 @@ def test_streaming_onnx_equals_pytorch_over_a_10_frame_clip(tmp_path):
         gaps.append(float(np.abs(logits - ref["bev_logits"].numpy()).max()))
         assert np.allclose(state, memory["state"].numpy(), atol=1e-4)
     assert max(gaps) <= 1e-4, gaps
+    single = OnnxPredictor.__new__(OnnxPredictor)  # a single-frame export's metadata (no second export)
+    single.meta = {k: v for k, v in runtime.meta.items() if k not in ("temporal", "stream_inputs", "state_shape")}
     with pytest.raises(Exception, match="no memory"):
-        plain = load_config("tiny-cpu", ["model.temporal.enabled=false"])
-        OnnxPredictor(
-            export_predictor(
-                Predictor(build_model(plain), plain, load_rig(plain.data.rig), "fp32"), tmp_path / "plain.onnx"
-            )
-        ).step(*([None] * 6))
+        single.step(*([None] * 6))
+    with pytest.raises(Exception, match="this export streams"):
+        runtime.logits(*([None] * 3))

@@ -208,13 +208,14 @@ class GpuCheck:
     def stage_latency(self, cfgs: dict[str, Config]) -> list[dict[str, Any]]:
         from bimapper.bench.latency import time_latency
 
-        backends = ("eager", "onnxruntime") if self.dry_run else ("eager", "compile", "onnxruntime")
+        # a dry run times the memory's per-frame step instead of exporting (the export is tested elsewhere)
+        backends = ("eager", "memory") if self.dry_run else ("eager", "memory", "compile", "onnxruntime")
         repeats, warmup = (2, 0) if self.dry_run else (10, 2)
         f = time_latency(None, str(self.checkpoint), repeats, warmup, 2, backends, device=self.device)
         eager = f["median_s"]["eager"]
         parts = [f"{name} {sec * 1e3:.1f} ms ({eager / sec:.2f}x)" for name, sec in f["median_s"].items()]
         parts += [f"{name} not run: {why}" for name, why in f["not_run"].items()]
-        if "onnxruntime" not in f["median_s"]:
+        if "onnxruntime" in backends and "onnxruntime" not in f["median_s"]:
             raise BimapperError("onnxruntime did not run: " + "; ".join(parts))
         return [{"what": "batch-1 inference of that checkpoint", "result": "; ".join(parts), **f}]
 

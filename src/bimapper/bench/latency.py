@@ -66,6 +66,7 @@ def time_latency(
     threads: int = 2,
     backends: tuple[str, ...] = BACKENDS,
     device: str = "cpu",
+    onnx: str | None = None,
 ) -> dict:
     """Median seconds per batch-1 forward of each backend (and why a backend could not run), fp32, on
     ``device`` (on a GPU onnxruntime uses its CUDA provider when installed, else the CPU, as noted)."""
@@ -130,11 +131,14 @@ def time_latency(
         try:
             from bimapper.deploy.onnx_export import OnnxPredictor, export_predictor
 
-            cpu_predictor = predictor
-            if torch.device(device).type != "cpu":  # the export traces on the CPU: the same weights there
-                cpu_predictor = _predictor(cfg, checkpoint)
-                cpu_predictor.model.load_state_dict(predictor.model.state_dict())
-            path = export_predictor(cpu_predictor, Path(tmp.name) / "model.onnx")
+            if onnx:  # an export of this checkpoint made before (its parity is still checked below)
+                path = Path(onnx)
+            else:
+                cpu_predictor = predictor
+                if torch.device(device).type != "cpu":  # the export traces on the CPU: the same weights there
+                    cpu_predictor = _predictor(cfg, checkpoint)
+                    cpu_predictor.model.load_state_dict(predictor.model.state_dict())
+                path = export_predictor(cpu_predictor, Path(tmp.name) / "model.onnx")
             providers = ["CPUExecutionProvider"]
             if torch.device(device).type == "cuda":
                 import onnxruntime as ort

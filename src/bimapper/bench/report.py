@@ -29,6 +29,7 @@ class BenchOptions:
     checkpoint: str | None = None  # 'latency': a trained checkpoint instead of the config's random weights
     backends: tuple[str, ...] = ("eager", "memory", "compile", "onnxruntime")  # 'latency'
     compare: tuple[str, ...] = ()  # 'train': overrides of setting B (A is the config as given)
+    onnx: str | None = None  # 'latency': time this exported file (of the checkpoint) instead of exporting it
 
 
 def run_benchmark(what: str, cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
@@ -135,7 +136,13 @@ def _latency(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     from bimapper.bench.latency import time_latency
 
     f = time_latency(
-        None if opt.checkpoint else cfg, opt.checkpoint, opt.repeats, opt.warmup, opt.threads, opt.backends
+        None if opt.checkpoint else cfg,
+        opt.checkpoint,
+        opt.repeats,
+        opt.warmup,
+        opt.threads,
+        opt.backends,
+        onnx=opt.onnx,
     )
     h, w = f["image_size_hw"]
     source = f"checkpoint {f['checkpoint']}" if f["checkpoint"] else f"config '{f['config']}' (random weights)"

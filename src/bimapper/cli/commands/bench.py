@@ -36,6 +36,9 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
         "per-frame streaming step with the BEV memory)",
     )
     parser.add_argument(
+        "--onnx", help="'latency': time this ONNX export of the checkpoint with onnxruntime instead of exporting it"
+    )
+    parser.add_argument(
         "--compare",
         action="append",
         default=[],
@@ -69,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         args.checkpoint,
         tuple(b.strip() for b in args.backends.split(",") if b.strip()),
         tuple(args.compare),
+        args.onnx,
     )
     cfg = config_from_args(args)
     text, figures = run_benchmark(args.what, cfg, options)
