@@ -77,8 +77,7 @@ def _consume(xy: np.ndarray, free: np.ndarray, tree, a: np.ndarray, b: np.ndarra
 def _walk(xy: np.ndarray, angle: np.ndarray, free: np.ndarray, start: int, heading: np.ndarray, tree, radius: float):
     """Cell indices visited from ``start`` along ``heading`` (module docstring, step 2); marks ``free``."""
     path, here = [start], start
-    for i in tree.query_ball_point(xy[here], radius):
-        free[i] = False
+    _consume(xy, free, tree, xy[here], xy[here], radius)  # the start's disc: a segment of length 0
     while True:
         every = np.asarray(tree.query_ball_point(xy[here], 2 * radius), np.int64)
         near = every[free[every]]
