@@ -1,5 +1,6 @@
 # Issue 37's evidence on today's (flat) world, 60 x 30 m, demo budget: each model's polylines from the
-# vectoriser alone (no retraining; the segmentation rows are Table 1's runs) against HDMapNet's
+# vectoriser alone (the segmentation rows are Table 1's configurations; `require` trains them again where
+# the earlier records were made before the vector metrics) against HDMapNet's
 # instance-embedding and direction heads trained with it (model.vector; docs/MODEL.md, "Vector maps").
 # Reported: MapTR's vector AP per class and threshold and its mAP, HDMapNet's own AP, and the raster
 # mIoU of the same checkpoints (do the heads cost segmentation? the `vs reference` column).
@@ -9,6 +10,7 @@ description: "Vector maps: the vectoriser against HDMapNet's instance and direct
 base: synthetic-demo
 seeds: [0, 1, 2]
 split: val
+require: [vector.hdmapnet]
 variants:
   - {name: bimapper, config: [models/bimapper]}
   - {name: bimapper-heads, config: [models/bimapper], set: [model.vector.enabled=true], reference: bimapper}

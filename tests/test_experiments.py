@@ -197,6 +197,26 @@ def test_a_robustness_plan_scores_the_finished_run_folder_and_reports_each_rigs_
 
 
 @pytest.mark.slow
+def test_a_record_without_a_required_metric_is_not_copied_and_its_run_folder_is_scored_again(ran, monkeypatch):
+    import bimapper.experiments.runner as runner
+
+    root, exp, records, _ = ran
+    spec = "base: tiny.yaml\nseeds: [0]\nvariants: [{{name: {name}}}]\nrequire: [{key}]\n"
+    (root / "has.yaml").write_text(spec.format(name="bimapper", key="vector.hdmapnet"))
+    (root / "lacks.yaml").write_text(spec.format(name="bimapper", key="vector.a_later_metric"))
+    lines = []
+    run_experiment(load_experiment(root / "has.yaml"), root / "results", root / "runs", echo=lines.append)
+    assert lines[-1].endswith("shared")  # today's records carry HDMapNet's AP
+    monkeypatch.setattr(runner, "train", lambda *a, **k: pytest.fail("a finished run folder must not be trained again"))
+    [record] = run_experiment(load_experiment(root / "lacks.yaml"), root / "results", root / "runs", echo=lines.append)
+    assert "running" in lines[-2] and "shared_from" not in record
+    assert record["metrics"]["miou"] == records[0]["metrics"]["miou"]
+    (root / "bad.yaml").write_text(spec.format(name="bimapper", key="[1]"))
+    with pytest.raises(ConfigError, match=r"bad.yaml.require: expected a string or a list of strings"):
+        load_experiment(root / "bad.yaml")
+
+
+@pytest.mark.slow
 def test_status_lists_recorded_copyable_stale_and_left_runs_and_counts_distinct_trainings(ran, tmp_path, capsys):
     root, exp, records, _ = ran
     (tmp_path / "tiny.yaml").write_text(TINY)

@@ -140,13 +140,28 @@ def _covers(summary: dict[str, Any], plan: RobustnessPlan) -> bool:
     return set(plan.corruptions or CORRUPTIONS) <= have
 
 
+def _carries(metrics: dict[str, Any], key: str) -> bool:
+    node: Any = metrics
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
 def shareable_record(
-    results: Path, wanted: str, seed: int, plan: RobustnessPlan | None
+    results: Path, wanted: str, seed: int, plan: RobustnessPlan | None, require: tuple[str, ...] = ()
 ) -> tuple[Path, dict[str, Any]] | None:
     """A record of this configuration and seed that a run of an experiment with ``plan`` can copy: one
-    without the plan's robustness rows cannot (the run folder is scored then, trained again if gone)."""
+    without the plan's robustness rows, or without a metric in ``require`` (dotted keys of its
+    ``metrics``, e.g. ``vector.hdmapnet``: a record made before that metric), cannot (the run folder is
+    scored then, trained again if gone)."""
     shared = _shared(results, wanted, seed)
-    if shared is not None and plan is not None and not _covers(shared[1].get("robustness", {}), plan):
+    if shared is None:
+        return None
+    if plan is not None and not _covers(shared[1].get("robustness", {}), plan):
+        return None
+    if not all(_carries(shared[1].get("metrics", {}), key) for key in require):
         return None
     return shared
 
@@ -287,7 +302,7 @@ def run_experiment(
             times.append(records[-1]["wall_time_s"])
             echo(f"[{i}/{len(jobs)}] {exp.name}/{variant.name} seed {seed}: recorded in {path}, skipped")
             continue
-        shared = shareable_record(results, wanted, seed, exp.robustness)
+        shared = shareable_record(results, wanted, seed, exp.robustness, exp.require)
         if shared is not None:
             record = {**shared[1], "experiment": exp.name, "variant": variant.name, "shared_from": str(shared[0])}
             record["command"] = f"bimapper experiment run {exp.path} --only {variant.name} --seeds {seed}"

@@ -14,6 +14,8 @@ seeds, and the paper's figures to print beside ours (docs/experiments.md).
     robustness: {suites: [rigs], limit: 40}   # optional: `bimapper robustness` on every finished run
     reference: baseline                # optional: the report adds each row's paired mIoU difference to it
                                        # (a variant's own `reference: lss` pairs that row with another one)
+    require: [vector.hdmapnet]         # optional: metrics (dotted keys) a record of another experiment must
+                                       # carry to be copied; without them the run is evaluated (trained) again
     # a variant's `budget: 4` trains on 4x the samples (bimapper.config.budget: scenes, samples per epoch)
 """
 
@@ -34,7 +36,7 @@ from bimapper.files import check_name, short
 
 __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_experiment"]
 
-_TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness", "reference"}
+_TOP_KEYS = {"name", "base", "seeds", "split", "variants", "description", "robustness", "reference", "require"}
 _ROBUSTNESS_KEYS = {"suites", "limit", "corruptions"}
 _VARIANT_KEYS = {"name", "config", "set", "paper", "description", "reference", "budget"}
 
@@ -79,6 +81,7 @@ class Experiment:
     description: str = ""
     robustness: RobustnessPlan | None = None
     reference: str | None = None  # a variant: the report shows each row minus it, seed by seed
+    require: tuple[str, ...] = ()  # dotted metric keys a shared record must carry (records older than a metric)
 
     @property
     def folder(self) -> Path:
@@ -232,6 +235,7 @@ def load_experiment(path: str | Path) -> Experiment:
         str(data.get("description", "")),
         _robustness(data.get("robustness"), f"{path}.robustness"),
         data.get("reference"),
+        _strings(data.get("require", []), f"{path}.require"),
     )
     if exp.reference is not None and exp.reference not in names:
         raise ConfigError(f"{path}.reference: expected one of the variants {names}, got {exp.reference!r}")

@@ -44,7 +44,7 @@ def experiment_status(
                     same = read_record(path)["config_hash"] == wanted
                     rows.append(RunState(exp.name, v.name, seed, wanted, "recorded" if same else "stale"))
                     continue
-                shared = shareable_record(results, wanted, seed, exp.robustness)
+                shared = shareable_record(results, wanted, seed, exp.robustness, exp.require)
                 if shared is not None:
                     rows.append(RunState(exp.name, v.name, seed, wanted, "shared", str(shared[0])))
                 else:
