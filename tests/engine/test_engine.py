@@ -19,6 +19,7 @@ from bimapper.data.batch import collate
 from bimapper.engine import make_dataset, train
 from bimapper.engine.module import CHECKPOINT_KEY
 from bimapper.errors import ConfigError
+from tests.engine.drive_files import write_drive
 
 
 def _csv(run):
@@ -321,6 +322,16 @@ def test_predict_over_a_scene_writes_one_map_per_frame(trained_run, tmp_path, ca
     assert "wrote 2 frames of val scene 0" in capsys.readouterr().out
     assert main(["predict", "--checkpoint", ckpt, "--scene", "9", "--out", str(out)]) == 2
     assert main(["predict", "--checkpoint", ckpt, "--out", str(out)]) == 2  # neither --images nor --scene
+    # a recorded drive of the user's own: the same files per frame
+    from bimapper.engine import Predictor
+
+    cfg = Predictor.from_checkpoint(ckpt).cfg
+    write_drive(tmp_path, cfg, make_dataset(cfg, "val"), 2)
+    drive = ["--sequence", str(tmp_path / "drive.json")]
+    assert main(["predict", "--checkpoint", ckpt, *drive, "--out", str(tmp_path / "mine")]) == 0
+    assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == ["frame_000", "frame_001"]
+    assert {p.name for p in (tmp_path / "mine" / "frame_001").iterdir()} >= {"bev.png", "vectors.geojson"}
+    assert main(["predict", "--checkpoint", ckpt, *drive, "--scene", "0", "--out", str(out)]) == 2  # one source
 
 
 def test_viz_drive_writes_one_clip_frame_per_scene_frame(trained_run, tmp_path):

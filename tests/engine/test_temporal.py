@@ -8,6 +8,7 @@ from bimapper.config import load_config
 from bimapper.engine.sampling import StreamSampler
 from bimapper.errors import ConfigError
 from bimapper.models import build_model
+from tests.engine.drive_files import write_drive
 
 
 def test_each_slot_walks_its_scenes_frame_by_frame():
@@ -198,3 +199,61 @@ def test_the_robustness_suite_streams_a_temporal_model_through_the_named_corrupt
         suite.run_robustness(
             predictor, suite.RobustnessOptions(("corruptions",), "val", 1, corruptions=("fogg",)), tmp_path
         )
+
+
+def test_a_recorded_drive_streams_as_its_scene_does_and_restarts_at_a_pose_jump(tiny_overrides, tmp_path):
+    import json
+
+    import numpy as np
+
+    from bimapper.deploy.sequence import load_sequence
+    from bimapper.engine.data import make_dataset, scene_lengths
+    from bimapper.engine.predict import Predictor
+    from bimapper.rigs import load_rig
+
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "model.temporal.enabled=true"])
+    torch.manual_seed(0)
+    predictor = Predictor(build_model(cfg), cfg, load_rig(cfg.data.rig))
+    ds = make_dataset(cfg, "val")
+    n = scene_lengths(cfg, "val")[0]
+    entries = write_drive(tmp_path, cfg, ds, n)
+    rig = load_rig(tmp_path / "car.json")
+    scene = [p.probs for _, p in predictor.stream_scene("val", 0)]
+    drive = [p.probs for _, p in predictor.stream_drive(load_sequence(tmp_path / "drive.json"))]
+    assert len(drive) == n == 2
+    for a, b in zip(scene, drive, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-7)  # the same maps: images, calibration, poses, memory
+    alone = predictor.predict([ds[1]["images"][i].permute(1, 2, 0).numpy() for i in range(len(rig))], rig).probs
+    assert np.abs(drive[1] - alone).max() > 1e-5  # frame 1 saw frame 0 through the memory (untrained: small)
+    entries[1]["global_T_ego"][0][3] += 100.0  # the ego "moved" 100 m in half a second: restart
+    (tmp_path / "drive.json").write_text(json.dumps({"calibration": "car.json", "frames": entries}))
+    jumped = [p.probs for _, p in predictor.stream_drive(load_sequence(tmp_path / "drive.json"))]
+    np.testing.assert_allclose(jumped[1], alone, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d["frames"][1].update(timestamp=0.0), r"frames\[1\]\.timestamp: 0\.0 is not after"),
+        (lambda d: d["frames"][0]["images"].pop(), r"frames\[0\]\.images: \d files for \d cameras"),
+        (lambda d: d["frames"][0]["images"].__setitem__(0, "gone.png"), r"no such file: .*gone\.png"),
+        (lambda d: d["frames"][1]["global_T_ego"][0].__setitem__(0, 2.0), r"frames\[1\]\.global_T_ego: .*rigid"),
+        (lambda d: d["frames"][1].update(global_T_ego=[[1, 0], [0, 1]]), r"expected a 4 x 4 matrix, got shape"),
+        (lambda d: d["frames"][0].pop("timestamp"), r"a timestamp on every frame or on none"),
+        (lambda d: d["frames"][0].update(pose=1), r"frames\[0\]: unknown key\(s\) \['pose'\]"),
+    ],
+    ids=["time-order", "camera-count", "missing-image", "not-rigid", "pose-shape", "some-timestamps", "unknown-key"],
+)
+def test_a_bad_drive_file_is_an_error_naming_the_frame_and_key(tiny_overrides, tmp_path, edit, message):
+    import json
+
+    from bimapper.deploy.sequence import load_sequence
+    from bimapper.engine.data import make_dataset
+
+    cfg = load_config("tiny-cpu", tiny_overrides)
+    entries = write_drive(tmp_path, cfg, make_dataset(cfg, "val"), 2)
+    data = {"calibration": "car.json", "frames": entries}
+    edit(data)
+    (tmp_path / "drive.json").write_text(json.dumps(data))
+    with pytest.raises(ConfigError, match=message):
+        load_sequence(tmp_path / "drive.json")

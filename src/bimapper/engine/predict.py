@@ -20,6 +20,7 @@ from bimapper.config import Config
 from bimapper.data.batch import check_calibration, to_device
 from bimapper.data.classes import ClassSet, get_class_set
 from bimapper.data.images import read_rgb
+from bimapper.deploy.sequence import RecordedDrive
 from bimapper.deploy.slots import SlotMap, remap_cameras
 from bimapper.engine.module import BiMapperTask
 from bimapper.errors import ConfigError
@@ -191,6 +192,22 @@ class Predictor:
         ds = make_dataset(self.cfg, split)
         batches = (collate([ds[start + f]]) for f in range(lengths[scene]))
         yield from enumerate(self.stream(batches))
+
+    def stream_drive(self, drive: RecordedDrive, slots: SlotMap | None = None) -> Iterator[tuple[int, Prediction]]:
+        """(frame, prediction) over a user's recorded drive (:mod:`bimapper.deploy.sequence`), in file
+        order, each frame's images read as it comes and its ``global_T_ego`` as the batch's ego pose."""
+        self.check_rig(drive.rig, slots)
+
+        def batches() -> Iterator[dict]:
+            for k, frame in enumerate(drive.frames):
+                batch = self.batch([read_rgb(p, "image") for p in frame.images], drive.rig, slots)
+                batch["ego_pose"] = torch.from_numpy(frame.global_T_ego)[None]
+                batch["meta"] = [
+                    {"dataset": "drive", "scene": str(drive.path), "frame": k, "timestamp": frame.timestamp}
+                ]
+                yield batch
+
+        yield from enumerate(self.stream(batches()))
 
     def predict(self, images: Sequence[np.ndarray], rig: Rig, slots: SlotMap | None = None) -> Prediction:
         """The BEV map of N ``(H, W, 3)`` uint8 RGB images in ``rig``'s camera order (``slots``: see :meth:`batch`)."""
