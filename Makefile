@@ -31,10 +31,13 @@ install-dev: $(VENV)/.dev
 demo: $(VENV)/.base
 	$(BIN)/bimapper demo --out runs/demo
 
-## The whole test suite: lint + tests (pytest's "no tests collected" fails too).
+## The whole test suite: lint + tests (pytest's "no tests collected" fails too), in TEST_WORKERS
+## processes of one torch thread each (pytest-xdist; each test file stays in one process, so a file's
+## fixtures are built once); TEST_WORKERS=0 runs them in this process.
+TEST_WORKERS ?= 2
 test: $(VENV)/.dev
 	$(BIN)/ruff check src tests
-	$(BIN)/python -m pytest
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 ## The GPU path in one short run on one GPU (docs/PERFORMANCE.md); gpu-check-dry: every stage on the CPU.
 gpu-check: $(VENV)/.dev
