@@ -35,3 +35,31 @@ def test_models_predict_the_whole_wide_grid(name):
     with torch.no_grad():
         out = build_model(cfg).eval()(random_batch(cfg, 1))
     assert tuple(out["bev_logits"].shape) == (1, 4, 200, 400)
+
+
+def test_the_map_coverage_per_band_is_the_share_of_ground_truth_cells_and_the_command_prints_it(capsys):
+    import numpy as np
+
+    from bimapper.cli import main
+    from bimapper.engine.data import make_dataset
+    from bimapper.errors import ConfigError
+    from bimapper.gt.coverage import band_coverage
+
+    sets = ["data.synthetic.cache=null", "gt.cache=null", "data.synthetic.frames=3", "data.synthetic.scenes.val=2"]
+    cfg = load_config(["tiny-cpu", "wide-range"], sets)
+    rows = band_coverage(cfg, "val", every=2)
+    assert [r.band_m for r in rows] == [(0.0, 10.0), (10.0, 20.0), (20.0, 30.0), (30.0, 50.0)]
+    ds = make_dataset(cfg, "val")
+    x = np.abs(cfg.grid.build().axis_centres()[0])
+    marked = [ds[i]["bev_gt"][1:].numpy().any(0) for i in range(0, len(ds), 2)]  # (Y, X) of samples 0, 2, 4
+    assert len(marked) == 3
+    for r in rows:
+        cols = (x >= r.band_m[0]) & (x < r.band_m[1])
+        assert r.cell_share == pytest.approx(np.mean([m[:, cols].mean() for m in marked]))
+        assert r.sample_share == pytest.approx(np.mean([m[:, cols].any() for m in marked]))
+    assert 0 < rows[-1].cell_share < 1
+    args = ["prepare-gt", "--config", "tiny-cpu", "--config", "wide-range", *(a for s in sets for a in ("--set", s))]
+    assert main([*args, "--split", "val", "--coverage", "2"]) == 0
+    assert f"| 30-50 m | {100 * rows[-1].cell_share:.1f}% |" in capsys.readouterr().out
+    with pytest.raises(ConfigError, match="brings its own labels"):
+        band_coverage(load_config("cam2bev-tiny"), "val")
