@@ -128,3 +128,11 @@ def test_missing_rotation_and_duplicates_and_file_errors(tmp_path):
         load_rig(bad)
     with pytest.raises(RigError, match="no-such-rig.*bundled: cam2bev-1_FRLR, nuscenes-n015"):
         load_rig("no-such-rig")
+
+
+def test_the_front_camera_is_the_forward_one_of_any_rig():
+    from bimapper.rigs import front_camera
+
+    assert front_camera(load_rig("nuscenes-n015").camera_names) == 1  # CAM_FRONT_LEFT, CAM_FRONT, ...
+    assert front_camera(["CAM_FRONT_LEFT", "CAM_FRONT_RIGHT", "CAM_BACK"]) == 0  # no forward one: the first
+    assert front_camera(["left", "rear", "front", "right"]) == 2

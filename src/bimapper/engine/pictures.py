@@ -12,7 +12,7 @@ from bimapper.engine.data import make_dataset
 from bimapper.engine.datasets import gt_provider, open_dataset
 from bimapper.engine.predict import Predictor
 from bimapper.errors import ConfigError
-from bimapper.rigs import load_rig
+from bimapper.rigs import front_camera, load_rig
 
 __all__ = [
     "draw_camera_planes",
@@ -105,14 +105,11 @@ def draw_drive(
         raise ConfigError(f"--scene {scene}: {split} has scenes 0..{cfg.data.synthetic.scenes[split] - 1}")
     ds = make_dataset(cfg, split)
     memory, clip = None, []
-    front = 0
     for f in range(min(frames or n, n)):
         batch = collate([ds[scene * n + f]])
         result = predictor.forward(batch, memory)
         memory = result.get("memory")
-        names = batch["meta"][0]["camera_names"]
-        front = next((i for i, c in enumerate(names) if c.upper() in ("CAM_FRONT", "FRONT")), front)
-        camera = batch["images"][0, front].permute(1, 2, 0).cpu().numpy()
+        camera = batch["images"][0, front_camera(batch["meta"][0]["camera_names"])].permute(1, 2, 0).cpu().numpy()
         label = f"{split} scene {scene} frame {f}: camera | ground truth | prediction" + (
             " (memory carried)" if memory is not None else ""
         )

@@ -22,7 +22,16 @@ from bimapper.errors import BimapperError, RigError
 from bimapper.files import check_name, read_limited, short
 from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
 
-__all__ = ["CalibrationWarning", "Camera", "Rig", "load_rig", "bundled_rigs", "rig_from_dict", "rig_section"]
+__all__ = [
+    "CalibrationWarning",
+    "Camera",
+    "Rig",
+    "bundled_rigs",
+    "front_camera",
+    "load_rig",
+    "rig_from_dict",
+    "rig_section",
+]
 
 _TOP_KEYS = {"name", "source", "frames", "image_size_hw", "cameras", "bev_ground_truth", "description"}
 _CAMERA_KEYS = {
@@ -115,6 +124,15 @@ class Rig:
                 for c in self.cameras
             ],
         }
+
+
+def front_camera(names: list[str] | tuple[str, ...]) -> int:
+    """Index of the forward camera in ``names``: a name with FRONT and neither LEFT nor RIGHT, else 0."""
+    for k, n in enumerate(names):
+        up = n.upper()
+        if "FRONT" in up and "LEFT" not in up and "RIGHT" not in up:
+            return k
+    return 0
 
 
 def bundled_rigs() -> list[str]:

@@ -37,7 +37,7 @@ from bimapper.config import VectorHeadConfig
 from bimapper.data.classes import ClassSet
 from bimapper.geometry import BEVGrid
 from bimapper.metrics.vector_ap import Polyline
-from bimapper.vectors.raster import _simplify, _to_metres
+from bimapper.vectors.raster import cells_to_metres, simplify_polyline
 
 __all__ = ["MAX_CLUSTER_CELLS", "STEP_CELLS", "cluster_cells", "trace_instance", "vectorize_instances"]
 
@@ -163,8 +163,8 @@ def vectorize_instances(
             sr, sq = np.nonzero(skeletonize(mask))  # the walk follows the instance's centre line
             if sr.size < 2:
                 continue
-            for piece in trace_instance(_to_metres(grid, sr, sq), angle_map[sr, sq], radius):
-                pts = _simplify(piece, 0.5 * min(grid.res), closed=False)
+            for piece in trace_instance(cells_to_metres(grid, sr, sq), angle_map[sr, sq], radius):
+                pts = simplify_polyline(piece, 0.5 * min(grid.res), closed=False)
                 if len(pts) >= 2 and float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) >= min_length_m:
                     out.append(Polyline(c, pts, score))
     return out

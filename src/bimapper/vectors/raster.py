@@ -33,18 +33,20 @@ from bimapper.data.classes import ClassSet
 from bimapper.geometry import BEVGrid
 from bimapper.metrics.vector_ap import Polyline
 
-__all__ = ["vectorize", "POLYGON_CLASSES"]
+__all__ = ["POLYGON_CLASSES", "cells_to_metres", "simplify_polyline", "vectorize"]
 
 POLYGON_CLASSES = ("ped_crossing",)
 _EIGHT = np.ones((3, 3), int)
 
 
-def _to_metres(grid: BEVGrid, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+def cells_to_metres(grid: BEVGrid, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """``(P, 2)`` ego-frame metres (x, y) of the cell centres at ``rows`` / ``cols`` of ``grid``."""
     xs, ys = grid.axis_centres()
     return np.stack([xs[cols], ys[rows]], axis=1)
 
 
-def _simplify(points: np.ndarray, tolerance: float, closed: bool) -> np.ndarray:
+def simplify_polyline(points: np.ndarray, tolerance: float, closed: bool) -> np.ndarray:
+    """``points (P, 2)`` simplified by Douglas-Peucker within ``tolerance`` (shapely; a ring if ``closed``)."""
     if len(points) < 3:
         return points
     geom = shapely.LinearRing(points) if closed else shapely.LineString(points)
@@ -126,7 +128,7 @@ def vectorize(
                     continue
                 contours, _ = cv2.findContours(region.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
                 ring = max(contours, key=len)[:, 0, :]  # (col, row)
-                pts = _simplify(_to_metres(grid, ring[:, 1], ring[:, 0]), 0.5 * res, closed=True)
+                pts = simplify_polyline(cells_to_metres(grid, ring[:, 1], ring[:, 0]), 0.5 * res, closed=True)
                 if len(pts) >= 3:
                     pts = np.concatenate([pts, pts[:1]]) if not np.allclose(pts[0], pts[-1]) else pts
                     out.append(Polyline(c, pts, float(p[region].mean())))
@@ -135,10 +137,10 @@ def vectorize(
         for chain, closed in _branches(skeleton):
             rows = np.array([q[0] for q in chain])
             cols = np.array([q[1] for q in chain])
-            pts = _to_metres(grid, rows, cols)
+            pts = cells_to_metres(grid, rows, cols)
             if closed and len(pts) > 2:
                 pts = np.concatenate([pts, pts[:1]])
-            pts = _simplify(pts, 0.5 * res, closed=False)
+            pts = simplify_polyline(pts, 0.5 * res, closed=False)
             if len(pts) < 2 or float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum()) < min_length_m:
                 continue
             out.append(Polyline(c, pts, float(p[rows, cols].mean())))

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 
 from bimapper.config import Config, with_overrides  # noqa: E402
 from bimapper.config.schema import RealismConfig  # noqa: E402
+from bimapper.rigs import front_camera  # noqa: E402
 from bimapper.synthetic.dataset import _realism, cached_world, render_sample, scene_of, town_of_scene  # noqa: E402
 from bimapper.synthetic.lighting import CONDITIONS, Lighting  # noqa: E402
 from bimapper.synthetic.render import RenderConfig, Renderer  # noqa: E402
@@ -29,18 +30,9 @@ def _only(cfg: Config, switches: tuple[str, ...]) -> Config:
     )
 
 
-def _front_index(names: list[str]) -> int:
-    """The forward camera: a name with FRONT and neither LEFT nor RIGHT, else the first."""
-    for k, n in enumerate(names):
-        up = n.upper()
-        if "FRONT" in up and "LEFT" not in up and "RIGHT" not in up:
-            return k
-    return 0
-
-
 def _front(cfg: Config, split: str, scene: int, frame: int) -> np.ndarray:
     sample = render_sample(cfg, split, scene, frame)
-    return sample["images"][_front_index(sample["meta"]["camera_names"])].transpose(1, 2, 0)
+    return sample["images"][front_camera(sample["meta"]["camera_names"])].transpose(1, 2, 0)
 
 
 def _euler(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -70,7 +62,7 @@ def plot_realism(cfg: Config, split: str, scene: int, frame: int, path: str | Pa
     world = cached_world(full.seed, split, sc.town_index, _realism(full))
     renderer = Renderer(town_of_scene(full, split, scene), RenderConfig(), world)
     rig = sc.rig.resized(full.data.image_size_hw)
-    front = [_front_index(list(rig.camera_names))]
+    front = [front_camera(list(rig.camera_names))]
     for c, condition in enumerate(CONDITIONS):
         light = Lighting.weathered(np.random.default_rng(seed_for("light", full.seed, split, scene)), condition)
         out = renderer.render(sc.poses[frame], rig, float(sc.times[frame]), light, noise_seed=frame)
