@@ -371,7 +371,7 @@ def test_a_variants_own_reference_pairs_it_with_that_row(tmp_path):
         ("base: tiny-cpu\nvariants: [{name: a, sett: []}]\n", r"variants\[0\] \(a\): unknown key\(s\) \['sett'\]"),
         ("base: tiny-cpu\nvariants: [{name: a/b}]\n", r"variants\[0\]\.name: letters, digits and -_\. only"),
         ("base: tiny-cpu\nvariants: [{name: a, set: [model.chanels=3]}]\n", r"variant a: model\.chanels: unknown key"),
-        ("variants: [{name: a}]\n", r"'base' is required"),
+        ("variants: [{name: a}]\n", r"missing key 'base'"),
         (
             "base: tiny-cpu\nvariants: [{name: a}]\nrobustness: {suites: [rig]}\n",
             r"robustness\.suites: expected some of",

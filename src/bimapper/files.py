@@ -24,6 +24,7 @@ from bimapper.errors import BimapperError, DatasetError
 
 __all__ = [
     "MAX_INPUT_BYTES",
+    "check_keys",
     "check_name",
     "inside",
     "process_alive",
@@ -47,6 +48,24 @@ def short(value: Any, limit: int = 160) -> str:
     that quote a value: a huge or deeply shared value never becomes a huge message."""
     text = _short.repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_keys(
+    data: dict,
+    allowed: set[str],
+    where: str,
+    error: type[BimapperError] = BimapperError,
+    required: tuple[str, ...] = (),
+    noun: str = "key",
+) -> None:
+    """``error`` naming ``where`` if the mapping ``data`` has a key outside ``allowed`` (listing both) or
+    lacks one of ``required`` (the first missing)."""
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise error(f"{where}: unknown {noun}(s) {unknown}; allowed: {sorted(allowed)}")
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise error(f"{where}: missing {noun} '{missing[0]}'")
 
 
 def check_name(name: Any, what: str, error: type[BimapperError] = BimapperError) -> str:

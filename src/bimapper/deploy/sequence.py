@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from bimapper.errors import ConfigError
-from bimapper.files import read_json, short
+from bimapper.files import check_keys, read_json, short
 from bimapper.rigs import Rig, load_rig
 
 __all__ = ["DriveFrame", "RecordedDrive", "load_sequence"]
@@ -72,12 +72,7 @@ def _pose(value: Any, where: str) -> np.ndarray:
 def _frame(entry: Any, where: str, folder: Path, rig: Rig) -> DriveFrame:
     if not isinstance(entry, dict):
         raise ConfigError(f"{where}: expected an object with {sorted(_FRAME_KEYS)}, got {short(entry)}")
-    unknown = sorted(set(entry) - _FRAME_KEYS)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(_FRAME_KEYS)}")
-    for key in ("images", "global_T_ego"):
-        if key not in entry:
-            raise ConfigError(f"{where}: no '{key}'")
+    check_keys(entry, _FRAME_KEYS, where, ConfigError, required=("images", "global_T_ego"))
     images = entry["images"]
     if not isinstance(images, list) or not all(isinstance(p, str) for p in images):
         raise ConfigError(f"{where}.images: expected a list of file names, got {short(images)}")
@@ -97,9 +92,7 @@ def load_sequence(path: str | Path) -> RecordedDrive:
     """Read and check a drive file (every image must exist, before anything is predicted)."""
     path = Path(path)
     data = read_json(path, "sequence file", "see docs/training.md, 'A recorded drive'")
-    unknown = sorted(set(data) - _TOP_KEYS)
-    if unknown:
-        raise ConfigError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(_TOP_KEYS)}")
+    check_keys(data, _TOP_KEYS, str(path), ConfigError)
     if not isinstance(data.get("calibration"), str):
         raise ConfigError(
             f"{path}.calibration: expected the path of a calibration JSON, got {short(data.get('calibration'))}"

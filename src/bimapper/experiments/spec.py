@@ -32,7 +32,7 @@ from bimapper.config import Config, config_to_yaml, load_config, with_overrides
 from bimapper.config.budget import with_budget
 from bimapper.config.io import read_yaml_file
 from bimapper.errors import ConfigError
-from bimapper.files import check_name, short
+from bimapper.files import check_keys, check_name, short
 
 __all__ = ["Experiment", "RobustnessPlan", "Variant", "config_hash", "load_experiment"]
 
@@ -153,9 +153,7 @@ def _robustness(value: Any, where: str) -> RobustnessPlan | None:
         return None
     if not isinstance(value, dict):
         raise ConfigError(f"{where}: expected a mapping with suites and limit, got {value!r}")
-    unknown = sorted(set(value) - _ROBUSTNESS_KEYS)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed: {sorted(_ROBUSTNESS_KEYS)}")
+    check_keys(value, _ROBUSTNESS_KEYS, where, ConfigError)
     default = RobustnessPlan()
     suites = _strings(value.get("suites", list(default.suites)), f"{where}.suites")
     bad = sorted(set(suites) - set(SUITES))
@@ -187,12 +185,7 @@ def load_experiment(path: str | Path) -> Experiment:
     data = read_yaml_file(path, "experiment file")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping with base, seeds and variants")
-    unknown = sorted(set(data) - _TOP_KEYS)
-    if unknown:
-        raise ConfigError(f"{path}: unknown key(s) {unknown}; allowed: {sorted(_TOP_KEYS)}")
-    for key in ("base", "variants"):
-        if key not in data:
-            raise ConfigError(f"{path}: '{key}' is required")
+    check_keys(data, _TOP_KEYS, str(path), ConfigError, required=("base", "variants"))
     seeds = data.get("seeds", [0])
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise ConfigError(f"{path}.seeds: expected a non-empty list of seeds >= 0, got {seeds!r}")
@@ -201,9 +194,7 @@ def load_experiment(path: str | Path) -> Experiment:
         where = f"{path}.variants[{i}]"
         if not isinstance(v, dict) or not isinstance(v.get("name"), str) or not v["name"]:
             raise ConfigError(f"{where}: each variant needs a name")
-        unknown = sorted(set(v) - _VARIANT_KEYS)
-        if unknown:
-            raise ConfigError(f"{where} ({v['name']}): unknown key(s) {unknown}; allowed: {sorted(_VARIANT_KEYS)}")
+        check_keys(v, _VARIANT_KEYS, f"{where} ({v['name']})", ConfigError)
         if not all(c.isalnum() or c in "-_." for c in v["name"]) or ".." in v["name"]:
             raise ConfigError(
                 f"{where}.name: letters, digits and -_. only, no '..' (it names a folder), got {short(v['name'])}"

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from bimapper.errors import BimapperError, RigError
-from bimapper.files import check_name, read_limited, short
+from bimapper.files import check_keys, check_name, read_limited, short
 from bimapper.geometry import make_transform, quaternion_to_rotation, resize_intrinsics
 
 __all__ = [
@@ -195,12 +195,7 @@ def _camera(entry: Any, where: str) -> Camera:
         raise RigError(f"{where}: 'name' must be a non-empty string")
     check_name(name, f"{where}.name (camera names become image file names)", RigError)
     where = f"{where} ('{name}')"
-    unknown = sorted(set(entry) - _CAMERA_KEYS)
-    if unknown:
-        raise RigError(f"{where}: unknown field(s) {unknown}; allowed: {sorted(_CAMERA_KEYS)}")
-    for key in ("intrinsics", "translation"):
-        if key not in entry:
-            raise RigError(f"{where}: missing field '{key}'")
+    check_keys(entry, _CAMERA_KEYS, where, RigError, required=("intrinsics", "translation"), noun="field")
     k = _matrix(entry["intrinsics"], (3, 3), f"{where}.intrinsics")
     if k[0, 0] <= 0 or k[1, 1] <= 0 or not np.allclose(k[2], [0, 0, 1]) or k[1, 0] != 0:
         raise RigError(
@@ -249,9 +244,7 @@ def rig_from_dict(data: Any, source: str = "rig", default_name: str = "rig") -> 
     """Validate a rig in the JSON schema of docs/rigs.md; errors name ``source``, camera and field."""
     if not isinstance(data, dict):
         raise RigError(f"{source}: expected a JSON object at the top level")
-    unknown = sorted(set(data) - _TOP_KEYS)
-    if unknown:
-        raise RigError(f"{source}: unknown field(s) {unknown}; allowed: {sorted(_TOP_KEYS)}")
+    check_keys(data, _TOP_KEYS, source, RigError, noun="field")
     if "image_size_hw" not in data or "cameras" not in data:
         raise RigError(f"{source}: needs 'image_size_hw' [H, W] and 'cameras' [...]")
     size = data["image_size_hw"]
