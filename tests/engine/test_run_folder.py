@@ -177,7 +177,9 @@ def test_runs_killed_mid_epoch_or_mid_save_resume_to_the_uninterrupted_result(tr
 
     def run(out, mode, env=None, extra=()):
         cmd = [sys.executable, "-m", "tests.engine.crash_worker", str(out), mode, json.dumps([*tiny_overrides, *extra])]
-        return subprocess.run(cmd, cwd=root, env={**os.environ, **(env or {})}, capture_output=True, text=True)
+        threads = {"OMP_NUM_THREADS": str(torch.get_num_threads())}  # as this process: the same sums, bit for bit
+        env = {**os.environ, **threads, **(env or {})}
+        return subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True)
 
     def val_miou(folder):
         return {r["epoch"]: r["val/miou"] for r in _rows(folder) if r.get("val/miou")}

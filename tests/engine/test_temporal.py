@@ -106,12 +106,15 @@ def test_bench_latency_times_the_memory_per_frame_beside_the_single_frame(capsys
     from bimapper.cli import main
 
     args = ["bench", "latency", "--config", "tiny-cpu", "--backends", "eager,memory", "--repeats", "2"]
-    assert main([*args, "--warmup", "0", "--json", str(tmp_path / "lat.json")]) == 0
+    threads = torch.get_num_threads()
+    other = 1 if threads != 1 else 2
+    assert main([*args, "--warmup", "0", "--threads", str(other), "--json", str(tmp_path / "lat.json")]) == 0
+    assert torch.get_num_threads() == threads  # the benchmark's thread count does not outlive it
     text = capsys.readouterr().out
     assert "memory" in text and "per frame against eager single-frame" in text and "(other model)" in text
     f = json.loads((tmp_path / "lat.json").read_text())
     assert set(f["median_s"]) == {"eager", "memory"} and f["memory_cost"] > -1 and not f["model_temporal"]
-    assert set(f["max_abs_diff_vs_eager"]) == {"eager"}
+    assert set(f["max_abs_diff_vs_eager"]) == {"eager"} and f["threads"] == other
 
 
 def test_clips_are_whole_consecutive_frames_of_each_slot():

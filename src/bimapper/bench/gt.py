@@ -6,9 +6,9 @@ import statistics
 import time
 
 import numpy as np
-import torch
 
 from bimapper.config import Config
+from bimapper.engine.speed import torch_threads
 from bimapper.gt.camplane import camplane_gt
 from bimapper.gt.raster import rasterise
 from bimapper.gt.vectors import MapVectorizer, ScanVectorizer
@@ -31,9 +31,7 @@ def _one(vec: MapVectorizer, pose: np.ndarray, ego_T_cam: np.ndarray, cfg: Confi
 def time_gt(cfg: Config, grid_nodes: int = 12, scenes: int = 2) -> dict[str, float]:
     """Median ms per sample, on one thread, on a big synthetic town, for the indexed vectorizer and
     the scanning reference, and whether their BEV rasters and plane targets are identical."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
+    with torch_threads(1):
         town = generate_town(cfg.seed, "bench", 0, TownConfig(grid_nodes=(grid_nodes, grid_nodes)))
         records = sum(len(town.map.geometries(layer)) for layer in town.map.layers)
         rig = load_rig(cfg.data.rig)
@@ -56,8 +54,6 @@ def time_gt(cfg: Config, grid_nodes: int = 12, scenes: int = 2) -> dict[str, flo
                     rasterise(vec.vectors(pose, grid.extent), grid, cfg.gt.line_width)
                     times.append(time.perf_counter() - start)
                 total += 1
-    finally:
-        torch.set_num_threads(threads)
     fast_ms, slow_ms = statistics.median(t_fast) * 1e3, statistics.median(t_slow) * 1e3
     bev_fast, bev_slow = statistics.median(b_fast) * 1e3, statistics.median(b_slow) * 1e3
     return {

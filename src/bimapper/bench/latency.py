@@ -22,6 +22,7 @@ import torch
 
 from bimapper.config import Config, with_overrides
 from bimapper.deploy.onnx_export import ExportModule, example_inputs
+from bimapper.engine.speed import torch_threads
 from bimapper.errors import ConfigError
 
 __all__ = ["BACKENDS", "time_latency"]
@@ -73,7 +74,20 @@ def time_latency(
     unknown = sorted(set(backends) - set(BACKENDS))
     if unknown:
         raise ConfigError(f"--backends: {unknown} unknown; backends: {', '.join(BACKENDS)}")
-    torch.set_num_threads(threads)
+    with torch_threads(threads):  # restored after: the process's setting is the caller's
+        return _latency(cfg, checkpoint, repeats, warmup, threads, backends, device, onnx)
+
+
+def _latency(
+    cfg: Config | None,
+    checkpoint: str | None,
+    repeats: int,
+    warmup: int,
+    threads: int,
+    backends: tuple[str, ...],
+    device: str,
+    onnx: str | None,
+) -> dict:
     predictor = _predictor(cfg, checkpoint, device)
     plain, with_memory = _memory_pair(predictor) if "memory" in backends else (predictor.model, None)
     module = ExportModule(plain).eval()

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import torch
 
 from bimapper.config import Config, with_overrides
+from bimapper.engine.speed import torch_threads
 from bimapper.machine import cpu_model
 
 __all__ = ["BenchOptions", "run_benchmark", "BENCHMARKS"]
@@ -34,8 +35,8 @@ class BenchOptions:
 
 def run_benchmark(what: str, cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     """Run benchmark ``what`` (one of :data:`BENCHMARKS`) of ``cfg``; returns (report text, figures)."""
-    torch.set_num_threads(opt.threads)
-    return _RUNNERS[what](cfg, opt)
+    with torch_threads(opt.threads):  # restored after: the process's setting is the caller's
+        return _RUNNERS[what](cfg, opt)
 
 
 def _model(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
@@ -87,8 +88,8 @@ def _trunk(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
 def _synthetic(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     from bimapper.bench.synthetic import time_synthetic
 
-    torch.set_num_threads(1)
-    figures = time_synthetic(cfg, samples=opt.repeats, warmup=max(opt.warmup, 1))
+    with torch_threads(1):
+        figures = time_synthetic(cfg, samples=opt.repeats, warmup=max(opt.warmup, 1))
     h, w = cfg.data.image_size_hw
     realism = cfg.data.synthetic.realism
     world = "realistic" if realism.any() else "flat"

@@ -3,18 +3,40 @@ training engine and by ``bimapper bench train`` (docs/PERFORMANCE.md has what ea
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import TypeVar
 
 import torch
 
 from bimapper.config import Config
 
-__all__ = ["DEMO_PRECISIONS", "apply_speed_settings", "compiled_step", "demo_precision", "native_bf16_cpu"]
+__all__ = [
+    "DEMO_PRECISIONS",
+    "apply_speed_settings",
+    "compiled_step",
+    "demo_precision",
+    "native_bf16_cpu",
+    "torch_threads",
+]
 
 DEMO_PRECISIONS = ("auto", "fp32", "bf16")
 
 F = TypeVar("F", bound=Callable)
+
+
+@contextmanager
+def torch_threads(threads: int | None) -> Iterator[None]:
+    """The process's intra-op thread count set to ``threads`` inside the block (unchanged when None)
+    and restored after it, so a benchmark called as a library leaves the caller's setting alone."""
+    before = torch.get_num_threads()
+    if threads is not None and threads != before:
+        torch.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        if torch.get_num_threads() != before:
+            torch.set_num_threads(before)
 
 
 def apply_speed_settings(cfg: Config) -> None:
