@@ -452,6 +452,7 @@ def test_report_adds_the_vector_table_with_both_aps_and_the_source(tmp_path):
         return {
             "map": ap + 0.05,
             "ap_class": {"divider": ap, "ped_crossing": None, "boundary": ap + 0.1},
+            "ap": {"divider": {"0.5": ap, "1": 0.5, "1.5": 0.6}, "ped_crossing": {}, "boundary": {"0.5": ap + 0.1}},
             "thresholds": [0.5, 1.0, 1.5],
             "source": "heads",
             "hdmapnet": {"map": ap / 2},
@@ -459,9 +460,12 @@ def test_report_adds_the_vector_table_with_both_aps_and_the_source(tmp_path):
         }
 
     text = _report_with_vectors(tmp_path, vector)
-    assert "| variant | n | source | divider AP | ped_crossing AP | boundary AP | mAP | HDMapNet mAP |" in text
-    # a class with no ground truth is "-"; HDMapNet's 12.5 / 7.5; the vectoriser on the same logits 20 / 10
-    assert "| a | 2 | heads | 20.0 ± 7.1 | - | 30.0 ± 7.1 | 25.0 ± 7.1 | 10.0 ± 3.5 | 15.0 ± 7.1 |" in text
+    head = "| variant | n | source | divider AP | ped_crossing AP | boundary AP | mAP |"
+    assert head + " mAP@0.5 m | mAP@1 m | mAP@1.5 m | HDMapNet mAP |" in text
+    # a class with no ground truth is "-"; at 0.5 m the mean of divider and boundary's;
+    # HDMapNet's 12.5 / 7.5; the vectoriser on the same logits 20 / 10
+    row = "| a | 2 | heads | 20.0 ± 7.1 | - | 30.0 ± 7.1 | 25.0 ± 7.1 | 25.0 ± 7.1 | 50.0 ± 0.0 | 60.0 ± 0.0 |"
+    assert row + " 10.0 ± 3.5 | 15.0 ± 7.1 |" in text
 
 
 def test_a_robustness_plan_can_name_the_corruptions_and_a_record_covers_it_only_with_them(tmp_path):

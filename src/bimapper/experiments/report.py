@@ -172,6 +172,13 @@ def _machine(record: dict[str, Any]) -> str:
     return f"{m.get('cpu')} x {m.get('cores')}{host}, torch {m.get('torch')}"
 
 
+def _map_at(vector: dict[str, Any], threshold: float) -> float | None:
+    """MapTR's mAP at one Chamfer threshold: the mean AP over the classes that have one there."""
+    aps = [by_t.get(f"{threshold:g}") for by_t in vector.get("ap", {}).values()]
+    aps = [a for a in aps if a is not None]
+    return sum(aps) / len(aps) if aps else None
+
+
 def _vector_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> list[str]:
     """Per variant: which path made the polylines, MapTR's AP per class and mAP, and HDMapNet's own mAP
     (records carrying ``vector.hdmapnet``, since issue 37's heads); mean ± std over seeds, in %."""
@@ -190,9 +197,12 @@ def _vector_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> li
         "vectoriser or from the instance and direction heads (`source`; a heads model's logits also go through "
         "the vectoriser: the last column); in %.",
         "",
-        "| variant | n | source | " + " | ".join(f"{n} AP" for n in names) + " | mAP | HDMapNet mAP | "
-        "vectoriser mAP, same checkpoint |",
-        "|" + "---|" * (6 + len(names)),
+        "| variant | n | source | "
+        + " | ".join(f"{n} AP" for n in names)
+        + " | mAP | "
+        + " | ".join(f"mAP@{t:g} m" for t in thresholds)
+        + " | HDMapNet mAP | vectoriser mAP, same checkpoint |",
+        "|" + "---|" * (6 + len(names) + len(thresholds)),
     ]
     for name, vs in vec.items():
         if not vs:
@@ -200,6 +210,7 @@ def _vector_table(exp: Experiment, fresh: dict[str, list[dict[str, Any]]]) -> li
         cells = [name, str(len(vs)), "/".join(sorted({v["source"] for v in vs}))]
         cells += [_stat([v["ap_class"][n] for v in vs if v["ap_class"].get(n) is not None]) for n in names]
         cells.append(_stat([v["map"] for v in vs if v.get("map") is not None]))
+        cells += [_stat([m for v in vs if (m := _map_at(v, t)) is not None]) for t in thresholds]
         cells.append(_stat([v["hdmapnet"]["map"] for v in vs if v["hdmapnet"].get("map") is not None]))
         cells.append(_stat([v["vectoriser"]["map"] for v in vs if v.get("vectoriser", {}).get("map") is not None]))
         lines.append("| " + " | ".join(cells) + " |")
