@@ -171,3 +171,50 @@ def test_a_gt_cache_entry_written_without_directions_is_completed_when_the_heads
     assert t["direction"].shape == t["bev_index"].shape and np.array_equal(t["direction"] > 0, t["bev_index"] > 0)
     assert np.array_equal(heads.read(heads.path(heads.key(sample)))["direction"], t["direction"])  # stored now
     assert "direction" in plain.targets(sample)  # and a plain reader still reads the entry
+
+
+ROWS = [
+    ("bimapper", []),
+    ("gv_only", ["model.aml.mode=off"]),
+    ("lv_only", ["model.aml.mode=off"]),
+    ("ipm_cb", ["model.aml.mode=off"]),
+    ("vpn", ["model.aml.mode=off"]),
+    ("hdmapnet", ["model.aml.mode=off"]),
+    ("lss", ["model.aml.mode=off"]),
+    ("bevformer", ["model.aml.mode=off"]),
+]
+
+
+@pytest.fixture(scope="module")
+def heads_batch(tmp_path_factory):
+    """One synthetic sample with the heads' targets (instance ids, direction bins)."""
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset
+
+    sets = [
+        "data.synthetic.scenes={train: 1, val: 1, test: 1}",
+        "data.synthetic.frames=1",
+        "data.synthetic.towns={train: 1, val: 1, test: 1}",
+        "data.synthetic.cache=null",
+        f"gt.cache={tmp_path_factory.mktemp('heads-gt')}",
+        "model.vector.enabled=true",
+    ]
+    return sets, collate([make_dataset(load_config("tiny-cpu", sets), "train")[0]])
+
+
+@pytest.mark.parametrize(("name", "sets"), ROWS, ids=[n for n, _ in ROWS])
+def test_every_model_row_takes_a_training_step_with_the_heads(heads_batch, name, sets):
+    from bimapper.losses import BiMapperLoss
+
+    common, batch = heads_batch
+    assert (batch["bev_direction"] > 0).any() and (batch["bev_instance"] > 0).any()
+    cfg = load_config("tiny-cpu", [*common, f"model.name={name}", *sets])
+    torch.manual_seed(0)
+    model = build_model(cfg)
+    out = model(batch)
+    assert out["embedding"].shape[-2:] == out["direction_logits"].shape[-2:] == out["bev_logits"].shape[-2:]
+    terms = BiMapperLoss(cfg)(out, batch, 0)
+    assert all(torch.isfinite(terms[k]) for k in ("direction", "embed_var", "embed_dist", "loss"))
+    terms["loss"].backward()
+    for head in (model.vector_heads.embed, model.vector_heads.direction):
+        assert head.head.weight.grad.abs().sum() > 0
