@@ -91,7 +91,7 @@ def _frame(entry: Any, where: str, folder: Path, rig: Rig) -> DriveFrame:
 def load_sequence(path: str | Path) -> RecordedDrive:
     """Read and check a drive file (every image must exist, before anything is predicted)."""
     path = Path(path)
-    data = read_json(path, "sequence file", "see docs/training.md, 'A recorded drive'")
+    data = read_json(path, "sequence file", " (its format: docs/training.md, 'A recorded drive')")
     check_keys(data, _TOP_KEYS, str(path), ConfigError)
     if not isinstance(data.get("calibration"), str):
         raise ConfigError(
