@@ -15,6 +15,7 @@ from bimapper.metrics.hdmapnet_ap import HDMapNetAPAccumulator, hdmapnet_sample_
 from bimapper.metrics.vector_ap import Polyline, chamfer_distance, resample_polyline
 from bimapper.models import build_model
 from bimapper.vectors import predicted_polylines, vector_source
+from tests.table_rows import ROWS as TABLE_ROWS
 
 GRID = BEVGrid((-30.0, 30.0, 0.375), (-15.0, 15.0, 0.375))  # 80 x 160 cells
 CLASSES = get_class_set("nuscenes-map")
@@ -173,16 +174,7 @@ def test_a_gt_cache_entry_written_without_directions_is_completed_when_the_heads
     assert "direction" in plain.targets(sample)  # and a plain reader still reads the entry
 
 
-ROWS = [
-    ("bimapper", []),
-    ("gv_only", ["model.aml.mode=off"]),
-    ("lv_only", ["model.aml.mode=off"]),
-    ("ipm_cb", ["model.aml.mode=off"]),
-    ("vpn", ["model.aml.mode=off"]),
-    ("hdmapnet", ["model.aml.mode=off"]),
-    ("lss", ["model.aml.mode=off"]),
-    ("bevformer", ["model.aml.mode=off"]),
-]
+ROWS = ["bimapper", "gv_only", "lv_only", *TABLE_ROWS]  # every model row (configs/models/<row>.yaml)
 
 
 @pytest.fixture(scope="module")
@@ -202,13 +194,13 @@ def heads_batch(tmp_path_factory):
     return sets, collate([make_dataset(load_config("tiny-cpu", sets), "train")[0]])
 
 
-@pytest.mark.parametrize(("name", "sets"), ROWS, ids=[n for n, _ in ROWS])
-def test_every_model_row_takes_a_training_step_with_the_heads(heads_batch, name, sets):
+@pytest.mark.parametrize("row", ROWS)
+def test_every_model_row_takes_a_training_step_with_the_heads(heads_batch, row):
     from bimapper.losses import BiMapperLoss
 
     common, batch = heads_batch
     assert (batch["bev_direction"] > 0).any() and (batch["bev_instance"] > 0).any()
-    cfg = load_config("tiny-cpu", [*common, f"model.name={name}", *sets])
+    cfg = load_config(["tiny-cpu", f"models/{row}"], common)
     torch.manual_seed(0)
     model = build_model(cfg)
     out = model(batch)
