@@ -488,3 +488,26 @@ def test_a_robustness_plan_can_name_the_corruptions_and_a_record_covers_it_only_
     )
     with pytest.raises(ConfigError, match="robustness.corruptions: a subset of"):
         load_experiment(tmp_path / "bad.yaml")
+
+
+REPO_EXPERIMENTS = sorted((Path(__file__).resolve().parents[1] / "experiments").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", REPO_EXPERIMENTS, ids=lambda p: p.stem)
+def test_every_committed_experiment_file_resolves_every_variant_with_distinct_configs(path):
+    exp = load_experiment(path)
+    hashes = {}
+    for v in exp.variants:
+        cfg = exp.config(v, exp.seeds[0])  # raises ConfigError naming the variant and key on a bad file
+        assert cfg.seed == exp.seeds[0]
+        hashes.setdefault(config_hash(cfg), []).append(v.name)
+    # two rows of one experiment with one configuration would train once and read as two results
+    assert all(len(names) == 1 for names in hashes.values()), hashes
+
+
+def test_the_wide_temporal_rows_use_the_100_by_50_grid():
+    exp = load_experiment(Path(__file__).resolve().parents[1] / "experiments" / "temporal.yaml")
+    wide = exp.config(exp.variant("ipm_cb-wide-memory"), 0)
+    assert (wide.grid.xbound, wide.grid.ybound) == ((-50.0, 50.0, 0.25), (-25.0, 25.0, 0.25))
+    assert wide.model.temporal.enabled
+    assert exp.reference_of(exp.variant("bimapper-wide-memory")) == "bimapper-wide"
