@@ -1,6 +1,9 @@
+import math
+
 import numpy as np
 import pytest
 import shapely
+from shapely.geometry import LineString
 from shapely.ops import unary_union
 
 from bimapper.maps.contract import MapSourceContract
@@ -69,3 +72,20 @@ def test_towns_are_deterministic_and_splits_differ():
     other = generate_town(3, "val", 1)
     assert not shapely.equals(a.road_area, other.road_area)
     assert synthetic_map("synth-s3-train-t1").map_id == "synth-s3-train-t1"
+
+
+def test_moving_vehicles_advance_along_their_path_wrap_and_head_along_it_at_its_end():
+    from bimapper.synthetic.town import Box3D, MovingVehicle, moving_at
+
+    box = Box3D("car", 0.0, 0.0, 0.0, 4.0, 2.0, 1.5)
+    east = MovingVehicle(LineString([(0, 0), (10, 0)]), s0=2.0, speed=1.0, box=box)
+    north = MovingVehicle(LineString([(5, 5), (5, 25)]), s0=0.0, speed=2.0, box=box)
+    a, b = moving_at([east, north], 3.0)
+    assert (a.x, a.y, a.yaw) == (5.0, 0.0, 0.0)
+    assert (b.x, b.y) == (5.0, 11.0) and b.yaw == pytest.approx(math.pi / 2)
+    assert east.at(9.0).x == pytest.approx(1.0)  # 11 m along a 10 m path: wrapped to 1 m
+    end = moving_at([MovingVehicle(LineString([(0, 0), (10, 0)]), s0=10.0, speed=0.0, box=box)], 0.0)[0]
+    assert end.x == pytest.approx(0.0) and end.yaw == 0.0  # s = 10 wraps to 0 on a 10 m path
+    last = MovingVehicle(LineString([(0, 0), (0, -10)]), s0=9.9, speed=0.0, box=box).at(0.0)
+    assert last.y == pytest.approx(-9.9) and last.yaw == pytest.approx(-math.pi / 2)  # the last 0.5 m's heading
+    assert (a.length, a.width, a.height, a.kind) == (4.0, 2.0, 1.5, "car") and moving_at([], 1.0) == []

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+import shapely
 
 from bimapper.synthetic.world import Wear, value_noise_at
 
@@ -20,25 +21,25 @@ __all__ = ["draw_worn_road", "grain"]
 _MANHOLE = (62, 62, 64)
 
 
-def draw_worn_road(cm, wear: Wear, region, line: int, contours) -> np.ndarray:
+def draw_worn_road(cm, wear: Wear, region, line: int) -> np.ndarray:
     """Wear on clipmap ``cm`` (its ``colour`` already holds terrain, walkway, road and curbs; the
     town's own paint is not drawn: the wear layers carry it, faded): every layer is a solid-colour
     fill, then the manhole covers. Returns the wetness ``(n, n)`` uint8 (the puddles)."""
-    for rgb, polys in wear.layers_in(region):
-        cs = contours(polys)  # small pieces: fillPoly clips them to the level, no intersection needed
-        if cs:
-            cv2.fillPoly(cm.colour, cs, rgb, lineType=line, shift=4)
+    # small pieces: fillPoly clips them to the level, no intersection needed
+    for rgb, cs in wear.layer_contours_in(region, cm.to_pixel):
+        cv2.fillPoly(cm.colour, cs, rgb, lineType=line, shift=4)
     res = cm.res
-    for p in wear.manholes:
-        if region.contains(p):
-            centre = (int(round(((p.x - cm.x0) / res - 0.5) * 16)), int(round(((p.y - cm.y0) / res - 0.5) * 16)))
+    if wear.manholes:
+        xy = np.array([(p.x, p.y) for p in wear.manholes])
+        for x, y in xy[shapely.contains_xy(region, xy[:, 0], xy[:, 1])]:
+            centre = (int(round(((x - cm.x0) / res - 0.5) * 16)), int(round(((y - cm.y0) / res - 0.5) * 16)))
             radius = int(round(0.35 / res * 16))
             cv2.circle(cm.colour, centre, radius, _MANHOLE, -1, lineType=line, shift=4)
             cv2.circle(cm.colour, centre, radius, (96, 96, 98), max(1, int(0.04 / res)), lineType=line, shift=4)
     wet = np.zeros((cm.size, cm.size), np.uint8)
-    cs = contours(wear.puddles_in(region))
-    if cs:
-        cv2.fillPoly(wet, cs, 255, lineType=line, shift=4)
+    puddles = wear.puddle_contours_in(region, cm.to_pixel)
+    if puddles:
+        cv2.fillPoly(wet, puddles, 255, lineType=line, shift=4)
     return wet
 
 

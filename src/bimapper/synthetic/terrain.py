@@ -57,8 +57,9 @@ class Terrain:
         cell: a staircase), so Newton's method converges quadratically on it."""
         shape = np.shape(x)
         g, (rows, cols) = self._grid, self.h.shape
-        mx = np.clip((np.asarray(x, np.float64).ravel() - self.x0) / self.res, 0, cols - 1)
-        my = np.clip((np.asarray(y, np.float64).ravel() - self.y0) / self.res, 0, rows - 1)
+        # np.minimum / np.maximum: np.clip's dispatch costs more than the arithmetic at these sizes
+        mx = np.minimum(np.maximum((np.asarray(x, np.float64).ravel() - self.x0) / self.res, 0), cols - 1)
+        my = np.minimum(np.maximum((np.asarray(y, np.float64).ravel() - self.y0) / self.res, 0), rows - 1)
         j = np.minimum(mx.astype(np.int64), cols - 2)
         i = np.minimum(my.astype(np.int64), rows - 2)
         fx, fy = mx - j, my - i
@@ -94,8 +95,10 @@ class Terrain:
         f0 = float(o[2] - h0)
         if f0 <= 0 or idx.size == 0:
             return t_out, hit
-        dd, lb = d[idx], rate_bound[idx]
-        dxy = np.hypot(dd[:, 0], dd[:, 1])
+        # the state of the rays still searching, kept compact (the arrays shrink as rays finish)
+        ids, lb = idx, rate_bound[idx]
+        dx, dy, dz = (np.ascontiguousarray(d[idx, c]) for c in range(3))
+        dxy = np.hypot(dx, dy)
         n = idx.size
         # safeguarded Newton on f(t) = ray z - h: from the current point t (f, slope fp = df/dt), kept
         # inside the bracket [lo, hi] (f(lo) >= 0 > f(hi)): where Newton leaves it, regula falsi with
@@ -103,50 +106,49 @@ class Terrain:
         # safe step from lo (no hit can come before it)
         t = np.zeros(n)
         f = np.full(n, f0)
-        fp = dd[:, 2] - hx0 * dd[:, 0] - hy0 * dd[:, 1]
+        fp = dz - hx0 * dx - hy0 * dy
         lo, flo = np.zeros(n), np.full(n, f0)
         hi, fhi = np.full(n, np.inf), np.zeros(n)
         side = np.zeros(n, np.int8)  # which end moved last: +1 lo, -1 hi (for the Illinois halving)
-        active = np.arange(n)
         for _ in range(24):
-            if active.size == 0:
+            if ids.size == 0:
                 break
-            a_t, a_f, a_fp, a_lo, a_hi = t[active], f[active], fp[active], lo[active], hi[active]
-            a_flo, a_fhi = flo[active], fhi[active]
-            newton = np.where(a_fp < -1e-12, a_t - a_f / np.minimum(a_fp, -1e-12), np.inf)
-            bracketed = np.isfinite(a_hi)
-            safe = a_lo + a_flo / lb[active]
+            newton = np.where(fp < -1e-12, t - f / np.minimum(fp, -1e-12), np.inf)
+            bracketed = np.isfinite(hi)
+            safe = lo + flo / lb
             # unbracketed: Newton, never shorter than the safe step, never more than 20 m + 50 % farther
             # horizontally (a tight bracket when Newton overshoots a far, grazing hit)
-            reach = a_lo + (20.0 + 0.5 * a_lo * dxy[active]) / np.maximum(dxy[active], 1e-9)
+            reach = lo + (20.0 + 0.5 * lo * dxy) / np.maximum(dxy, 1e-9)
             step = np.where(bracketed, newton, np.maximum(np.minimum(newton, reach), safe))
-            outside = bracketed & ~((step > a_lo) & (step < a_hi))
+            outside = bracketed & ~((step > lo) & (step < hi))
             if outside.any():
                 k = np.flatnonzero(outside)
-                span = a_hi[k] - a_lo[k]
-                step[k] = a_lo[k] + span * a_flo[k] / (a_flo[k] - a_fhi[k])
+                span = hi[k] - lo[k]
+                step[k] = lo[k] + span * flo[k] / (flo[k] - fhi[k])
             step = np.minimum(step, t_max * 1.01)
-            a_d = dd[active]
-            h, hx, hy = self.sample(o[0] + step * a_d[:, 0], o[1] + step * a_d[:, 1])
-            new_f = o[2] + step * a_d[:, 2] - h
-            t[active], f[active] = step, new_f
-            fp[active] = a_d[:, 2] - hx * a_d[:, 0] - hy * a_d[:, 1]
+            h, hx, hy = self.sample(o[0] + step * dx, o[1] + step * dy)
+            new_f = o[2] + step * dz - h
+            t, f = step, new_f
+            fp = dz - hx * dx - hy * dy
             above = new_f >= 0
-            a_side = side[active]
             # Illinois: the end that did not move twice running has its value halved (falsi stays superlinear)
-            flo[active] = np.where(above, new_f, np.where(a_side == -1, 0.5 * a_flo, a_flo))
-            fhi[active] = np.where(above, np.where(a_side == 1, 0.5 * a_fhi, a_fhi), new_f)
-            lo[active] = np.where(above, step, a_lo)
-            hi[active] = np.where(above, a_hi, step)
-            side[active] = np.where(above, 1, -1)
+            flo, fhi = (
+                np.where(above, new_f, np.where(side == -1, 0.5 * flo, flo)),
+                np.where(above, np.where(side == 1, 0.5 * fhi, fhi), new_f),
+            )
+            lo, hi = np.where(above, step, lo), np.where(above, hi, step)
+            side = np.where(above, 1, -1).astype(np.int8)
             done = np.abs(new_f) < _TOL
-            t_out[idx[active[done]]] = step[done]
-            hit[idx[active[done]]] = True
-            active = active[~(done | ((step >= t_max) & above))]
-        if active.size:  # bracketed but not yet within the tolerance: the regula-falsi point of the bracket
-            k = active[np.isfinite(hi[active])]
-            t_out[idx[k]] = lo[k] + (hi[k] - lo[k]) * flo[k] / (flo[k] - fhi[k])
-            hit[idx[k]] = True
+            t_out[ids[done]] = step[done]
+            hit[ids[done]] = True
+            keep = ~(done | ((step >= t_max) & above))
+            if not keep.all():
+                ids, lb, dx, dy, dz, dxy = ids[keep], lb[keep], dx[keep], dy[keep], dz[keep], dxy[keep]
+                t, f, fp, lo, flo, hi, fhi, side = (v[keep] for v in (t, f, fp, lo, flo, hi, fhi, side))
+        if ids.size:  # bracketed but not yet within the tolerance: the regula-falsi point of the bracket
+            k = np.isfinite(hi)
+            t_out[ids[k]] = lo[k] + (hi[k] - lo[k]) * flo[k] / (flo[k] - fhi[k])
+            hit[ids[k]] = True
         return t_out, hit
 
 

@@ -26,7 +26,7 @@ from shapely.ops import substring, unary_union
 
 from bimapper.maps import InMemoryMapSource
 
-__all__ = ["TownConfig", "Road", "Box3D", "Paint", "Town", "generate_town", "town_map_id", "seed_for"]
+__all__ = ["TownConfig", "Road", "Box3D", "Paint", "Town", "generate_town", "moving_at", "town_map_id", "seed_for"]
 
 CROSSING_DEPTH = 4.0
 SIDEWALK = 3.0
@@ -116,14 +116,31 @@ class MovingVehicle:
     box: Box3D
 
     def at(self, t: float) -> Box3D:
-        s = (self.s0 + self.speed * t) % max(self.path.length, 1e-6)
-        p = self.path.interpolate(s)
-        q = self.path.interpolate(min(s + 0.5, self.path.length))
-        if q.distance(p) < 1e-6:
-            q, p = p, self.path.interpolate(max(s - 0.5, 0.0))
-        yaw = math.atan2(q.y - p.y, q.x - p.x)
-        b = self.box
-        return Box3D(b.kind, p.x, p.y, yaw, b.length, b.width, b.height, b.z0, b.colour)
+        return moving_at([self], t)[0]
+
+
+def moving_at(vehicles, t: float) -> list[Box3D]:
+    """The boxes of ``vehicles`` (:class:`MovingVehicle`) at time ``t``: each at ``s0 + speed * t``
+    along its path (wrapping), heading along the path over the next 0.5 m (the last 0.5 m where the
+    path ends). One vectorised shapely pass for all of them."""
+    if not vehicles:
+        return []
+    paths = np.empty(len(vehicles), dtype=object)
+    paths[:] = [v.path for v in vehicles]
+    length = shapely.length(paths)
+    s = np.array([(v.s0 + v.speed * t) % max(float(n), 1e-6) for v, n in zip(vehicles, length, strict=True)])
+    p = shapely.line_interpolate_point(paths, s)
+    q = shapely.line_interpolate_point(paths, np.minimum(s + 0.5, length))
+    back = shapely.distance(q, p) < 1e-6
+    if back.any():
+        q[back] = p[back]
+        p[back] = shapely.line_interpolate_point(paths[back], np.maximum(s[back] - 0.5, 0.0))
+    pc, qc = shapely.get_coordinates(p), shapely.get_coordinates(q)
+    out = []
+    for v, (px, py), (qx, qy) in zip(vehicles, pc.tolist(), qc.tolist(), strict=True):
+        b = v.box
+        out.append(Box3D(b.kind, px, py, math.atan2(qy - py, qx - px), b.length, b.width, b.height, b.z0, b.colour))
+    return out
 
 
 @dataclass(frozen=True)
@@ -178,7 +195,7 @@ class Town:
 
     def boxes_at(self, t: float) -> list[Box3D]:
         """Static boxes plus the moving vehicles at time ``t`` (seconds)."""
-        return self.boxes + [v.at(t) for v in self.moving]
+        return self.boxes + moving_at(self.moving, t)
 
 
 def _windows(coords: np.ndarray, n: int):

@@ -25,8 +25,9 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
+from bimapper.synthetic.rings import RingSet
 from bimapper.synthetic.terrain import Terrain, town_terrain
-from bimapper.synthetic.town import Box3D, MovingVehicle, Town, TownConfig, _vehicles, seed_for
+from bimapper.synthetic.town import Box3D, MovingVehicle, Town, TownConfig, _vehicles, moving_at, seed_for
 
 __all__ = ["World", "Wear", "make_world"]
 
@@ -49,22 +50,32 @@ class Wear:
     def __post_init__(self) -> None:
         polys = [p for _, ps in self.layers for p in ps]
         layer = np.repeat(np.arange(len(self.layers)), [len(ps) for _, ps in self.layers])
-        object.__setattr__(self, "_all", (np.array(polys, dtype=object), layer, shapely.STRtree(polys)))
-        object.__setattr__(self, "_puddle_tree", shapely.STRtree(list(self.puddles)) if self.puddles else None)
+        object.__setattr__(self, "_all", (RingSet(polys), layer, shapely.STRtree(polys)))
+        puddles = list(self.puddles)
+        object.__setattr__(self, "_puddles", (RingSet(puddles), shapely.STRtree(puddles)) if puddles else None)
 
-    def layers_in(self, region) -> list[tuple[tuple[int, int, int], np.ndarray]]:
-        """The layers' polygons that intersect ``region``'s bounding box, in drawing order."""
-        polys, layer, tree = self._all
+    def layer_contours_in(self, region, to_pixel) -> list[tuple[tuple[int, int, int], list[np.ndarray]]]:
+        """Per layer, in drawing order, the fillPoly contours (``to_pixel``, shift=4; see
+        :class:`~bimapper.synthetic.rings.RingSet`) of its polygons whose bounding boxes meet ``region``."""
+        rings, layer, tree = self._all
         hit = np.sort(tree.query(region))
-        if hit.size == 0:
-            return []
-        cuts = np.flatnonzero(np.diff(layer[hit])) + 1
-        return [(self.layers[layer[g[0]]][0], polys[g]) for g in np.split(hit, cuts)]
+        contours = rings.contours(to_pixel, hit)
+        # the rings of every hit polygon, in order: cut them where the layer changes
+        counts = rings.ring_counts(hit)
+        out, start = [], 0
+        for g in np.split(np.arange(hit.size), np.flatnonzero(np.diff(layer[hit])) + 1) if hit.size else []:
+            n = int(counts[g].sum())
+            if n:
+                out.append((self.layers[layer[hit[g[0]]]][0], contours[start : start + n]))
+            start += n
+        return out
 
-    def puddles_in(self, region) -> list[Polygon]:
-        if self._puddle_tree is None:
+    def puddle_contours_in(self, region, to_pixel) -> list[np.ndarray]:
+        """The fillPoly contours of the puddles that intersect ``region``."""
+        if self._puddles is None:
             return []
-        return [self.puddles[i] for i in np.sort(self._puddle_tree.query(region, predicate="intersects"))]
+        rings, tree = self._puddles
+        return rings.contours(to_pixel, np.sort(tree.query(region, predicate="intersects")))
 
 
 @dataclass(frozen=True)
@@ -86,8 +97,7 @@ class World:
     def boxes_at(self, t: float) -> list[Box3D]:
         """Every box at time ``t``: the town's, then the additions; standing on the terrain if any.
         Static boxes are lifted once (:attr:`_static`); only the moving ones per frame."""
-        moving = [v.at(t) for v in self.town.moving]
-        extra_moving = [v.at(t) for v in self.extra_moving]
+        moving, extra_moving = moving_at(self.town.moving, t), moving_at(self.extra_moving, t)
         if self.terrain is None:
             return self.town.boxes + moving + list(self.extra_boxes) + extra_moving
         town_static, extra_static = self._static
