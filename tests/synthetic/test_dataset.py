@@ -225,3 +225,27 @@ def test_a_truncated_cache_record_is_an_error_naming_it(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"render-cache record {info} is not valid JSON" in err and "Traceback" not in err
     assert "delete the cache folder" in err
+
+
+def test_a_cache_of_an_older_renderer_is_refused_once_the_version_is_bumped(tmp_path, monkeypatch):
+    import bimapper.experiments.runner as runner
+    import bimapper.synthetic.cache_info as cache_info
+    from bimapper.synthetic.cache_info import render_settings
+
+    cfg = load_config(None, ["data.synthetic.towns={val: 1}"])
+    args = ["synth", "--split", "val", "--scenes", "1", "--frames", "1", "--size", "64x176", "--out", str(tmp_path)]
+    assert main(args + ["--set", "data.synthetic.towns={val: 1}"]) == 0
+    assert "renderer" not in render_settings(cfg, "val")  # version 1: today's caches and records stay valid
+    key = runner._render_key(load_config(None))
+    monkeypatch.setattr(cache_info, "RENDER_VERSION", 2)
+    assert render_settings(cfg, "val")["renderer"] == 2
+    assert runner._render_key(load_config(None)) != key  # the experiments render into a new cache folder
+    with pytest.raises(ConfigError, match=r"renderer: cache null, config 2"):
+        SyntheticDataset(
+            load_config(
+                None,
+                ["data.image_size_hw=[64, 176]", "data.synthetic.frames=1", "data.synthetic.towns={val: 1}"]
+                + [f"data.synthetic.cache={tmp_path}"],
+            ),
+            "val",
+        )

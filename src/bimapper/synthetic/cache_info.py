@@ -11,9 +11,14 @@ from bimapper.errors import ConfigError
 from bimapper.files import read_json
 from bimapper.rigs import load_rig
 
-__all__ = ["INFO_NAME", "check_cache", "render_settings"]
+__all__ = ["INFO_NAME", "RENDER_VERSION", "check_cache", "render_settings"]
 
 INFO_NAME = "dataset.json"
+# The renderer's version: bump it with any change that alters a rendered pixel, pose or calibration
+# (a speed-up that keeps them bit-for-bit, as 2026-12-21's, leaves it). From 2 on it is recorded in
+# the cache settings, so caches (and the experiments' per-settings cache folders) of an older
+# renderer are refused or not reused; version 1, every render to date, is recorded as its absence.
+RENDER_VERSION = 1
 _INFO_ADVICE = (
     " (it records how the cache was rendered; delete the cache folder, or render into a new one with `bimapper synth`)"
 )
@@ -33,6 +38,8 @@ def render_settings(cfg: Config, split: str) -> dict:
         "supersample": sc.supersample,
         "ipm_size_hw": list(sc.ipm_size_hw) if sc.ipm_size_hw else None,
     }
+    if RENDER_VERSION > 1:
+        settings["renderer"] = RENDER_VERSION
     rr = sc.rig_randomization
     if rr.enabled and split in rr.splits:  # absent when off, so caches written before it stay valid
         settings["rig_randomization"] = [list(r) for r in rr.ranges()]
