@@ -58,3 +58,23 @@ def test_streaming_onnx_equals_pytorch_over_a_10_frame_clip(tmp_path):
         single.step(*([None] * 6))
     with pytest.raises(Exception, match="this export streams"):
         runtime.logits(*([None] * 3))
+
+
+@pytest.mark.slow
+def test_bench_latency_times_the_streaming_export_and_checks_it_against_pytorchs_step(tmp_path, capsys):
+    pytest.importorskip("onnxruntime", reason="the deploy extra (make install-dev installs it)")
+    import json
+
+    from bimapper.cli import main
+
+    args = ["bench", "latency", "--config", "tiny-cpu", "--set", "model.temporal.enabled=true"]
+    out = tmp_path / "lat.json"
+    assert (
+        main([*args, "--backends", "eager,memory,onnxruntime", "--repeats", "2", "--warmup", "0", "--json", str(out)])
+        == 0
+    )
+    f = json.loads(out.read_text())
+    assert f["model_temporal"] and set(f["median_s"]) == {"eager", "memory", "onnxruntime"} and not f["not_run"]
+    assert f["max_abs_diff_vs_streaming_step"]["onnxruntime"] < 1e-4  # the export's step is PyTorch's step
+    assert "onnxruntime" not in f["max_abs_diff_vs_eager"]  # the single-frame twin is another model
+    assert "vs step" in capsys.readouterr().out

@@ -46,6 +46,29 @@ def _memory_pair(predictor):
     return (model, other) if flag else (other, model)
 
 
+def _onnx_streaming(session, predictor, inputs) -> tuple[Callable[[], np.ndarray], float]:
+    """A temporal export's streaming step as a runner (state carried frame to frame, no ego motion,
+    as the ``memory`` backend), and its largest logit difference from PyTorch's streaming step
+    (:class:`StreamingExportModule`, CPU) on the first frame from the zero state."""
+    from bimapper.deploy.onnx_export import StreamingExportModule, state_shape
+
+    zeros = np.zeros((1, *state_shape(predictor)), np.float32)
+    pose, reset = np.eye(3)[None], np.zeros(1, np.float32)
+    module = StreamingExportModule(predictor.model).eval()
+    cpu = [t.cpu() for t in inputs]
+    with torch.no_grad():
+        ref, _ = module(*cpu, torch.from_numpy(zeros), torch.from_numpy(pose), torch.from_numpy(reset))
+    feed = [t.numpy() for t in cpu]
+    first, _ = session.step(*feed, zeros, pose, reset)
+    carried = {"state": zeros}
+
+    def run() -> np.ndarray:
+        logits, carried["state"] = session.step(*feed, carried["state"], pose, reset)
+        return logits
+
+    return run, float(np.abs(first - ref.float().numpy()).max())
+
+
 def _predictor(cfg: Config | None, checkpoint: str | None, device: str = "cpu"):
     from bimapper.engine.predict import Predictor
     from bimapper.models import build_model
@@ -110,6 +133,7 @@ def _latency(
 
     runners["eager"] = eager
     diffs_skip = set()
+    stream_diffs: dict[str, float] = {}  # streaming backends' parity with PyTorch's streaming step
     if with_memory is not None:  # one streaming step per frame: warp the carried state, fuse, decode
         batch = dict(zip(("images", "intrinsics", "ego_T_cam"), inputs, strict=True))
         mem = with_memory.memory
@@ -145,13 +169,13 @@ def _latency(
         try:
             from bimapper.deploy.onnx_export import OnnxPredictor, export_predictor
 
+            cpu_predictor = predictor
+            if torch.device(device).type != "cpu":  # the export traces on the CPU: the same weights there
+                cpu_predictor = _predictor(cfg, checkpoint)
+                cpu_predictor.model.load_state_dict(predictor.model.state_dict())
             if onnx:  # an export of this checkpoint made before (its parity is still checked below)
                 path = Path(onnx)
             else:
-                cpu_predictor = predictor
-                if torch.device(device).type != "cpu":  # the export traces on the CPU: the same weights there
-                    cpu_predictor = _predictor(cfg, checkpoint)
-                    cpu_predictor.model.load_state_dict(predictor.model.state_dict())
                 path = export_predictor(cpu_predictor, Path(tmp.name) / "model.onnx")
             providers = ["CPUExecutionProvider"]
             if torch.device(device).type == "cuda":
@@ -163,7 +187,11 @@ def _latency(
                     notes["onnxruntime provider"] = "CUDAExecutionProvider not installed: ran on the CPU"
             session = OnnxPredictor(path, threads=threads, providers=providers)
             feed = [t.cpu().numpy() for t in inputs]
-            runners["onnxruntime"] = lambda: session.logits(*feed)
+            if session.meta.get("temporal"):  # a streaming export: its step, checked against PyTorch's step
+                runners["onnxruntime"], stream_diffs["onnxruntime"] = _onnx_streaming(session, cpu_predictor, inputs)
+                diffs_skip.add("onnxruntime")
+            else:
+                runners["onnxruntime"] = lambda: session.logits(*feed)
             setup_s["onnxruntime"] = time.perf_counter() - start
         except Exception as exc:
             notes["onnxruntime"] = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0][:200] if str(exc) else ''}"
@@ -195,6 +223,7 @@ def _latency(
             else {}
         ),
         "max_abs_diff_vs_eager": diffs,
+        **({"max_abs_diff_vs_streaming_step": stream_diffs} if stream_diffs else {}),
         "setup_s": setup_s,
         "not_run": notes,
     }

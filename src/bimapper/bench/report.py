@@ -156,6 +156,9 @@ def _latency(cfg: Config, opt: BenchOptions) -> tuple[str, dict]:
     for name, sec in f["median_s"].items():
         diff = f["max_abs_diff_vs_eager"].get(name)
         shown = f"{diff:>18.2e}" if diff is not None else f"{'(other model)':>18}"
+        streamed = f.get("max_abs_diff_vs_streaming_step", {}).get(name)
+        if streamed is not None:  # a streaming export: parity with PyTorch's streaming step, not eager's
+            shown = f"{streamed:>10.2e} vs step"
         lines.append(f"{name:<14}{sec * 1e3:>11.1f}{eager / sec:>9.2f}x{shown}")
     for name, why in f["not_run"].items():
         lines.append(f"{name:<14} not run: {why}")
