@@ -11,6 +11,7 @@ report also gives each backend's largest logit difference from eager.
 
 from __future__ import annotations
 
+import functools
 import statistics
 import tempfile
 import time
@@ -46,19 +47,18 @@ def _memory_pair(predictor):
     return (model, other) if flag else (other, model)
 
 
-def _onnx_streaming(session, predictor, inputs) -> tuple[Callable[[], np.ndarray], float]:
-    """A temporal export's streaming step as a runner (state carried frame to frame, no ego motion,
-    as the ``memory`` backend), and its largest logit difference from PyTorch's streaming step
-    (:class:`StreamingExportModule`, CPU) on the first frame from the zero state."""
+def _onnx_streaming(session, predictor, feed) -> tuple[Callable[[], np.ndarray], float]:
+    """A temporal export's streaming step on the camera inputs ``feed`` (numpy) as a runner (state
+    carried frame to frame, no ego motion, as the ``memory`` backend), and its largest logit
+    difference from PyTorch's streaming step (:class:`StreamingExportModule` of the CPU
+    ``predictor``) on the first frame from the zero state."""
     from bimapper.deploy.onnx_export import StreamingExportModule, state_shape
 
     zeros = np.zeros((1, *state_shape(predictor)), np.float32)
     pose, reset = np.eye(3)[None], np.zeros(1, np.float32)
     module = StreamingExportModule(predictor.model).eval()
-    cpu = [t.cpu() for t in inputs]
     with torch.no_grad():
-        ref, _ = module(*cpu, torch.from_numpy(zeros), torch.from_numpy(pose), torch.from_numpy(reset))
-    feed = [t.numpy() for t in cpu]
+        ref, _ = module(*map(torch.from_numpy, (*feed, zeros, pose, reset)))
     first, _ = session.step(*feed, zeros, pose, reset)
     carried = {"state": zeros}
 
@@ -169,14 +169,18 @@ def _latency(
         try:
             from bimapper.deploy.onnx_export import OnnxPredictor, export_predictor
 
-            cpu_predictor = predictor
-            if torch.device(device).type != "cpu":  # the export traces on the CPU: the same weights there
+            @functools.cache
+            def on_cpu():  # the export traces, and a streaming step's parity runs, on the CPU: the same weights
+                if torch.device(device).type == "cpu":
+                    return predictor
                 cpu_predictor = _predictor(cfg, checkpoint)
                 cpu_predictor.model.load_state_dict(predictor.model.state_dict())
+                return cpu_predictor
+
             if onnx:  # an export of this checkpoint made before (its parity is still checked below)
                 path = Path(onnx)
             else:
-                path = export_predictor(cpu_predictor, Path(tmp.name) / "model.onnx")
+                path = export_predictor(on_cpu(), Path(tmp.name) / "model.onnx")
             providers = ["CPUExecutionProvider"]
             if torch.device(device).type == "cuda":
                 import onnxruntime as ort
@@ -188,7 +192,7 @@ def _latency(
             session = OnnxPredictor(path, threads=threads, providers=providers)
             feed = [t.cpu().numpy() for t in inputs]
             if session.meta.get("temporal"):  # a streaming export: its step, checked against PyTorch's step
-                runners["onnxruntime"], stream_diffs["onnxruntime"] = _onnx_streaming(session, cpu_predictor, inputs)
+                runners["onnxruntime"], stream_diffs["onnxruntime"] = _onnx_streaming(session, on_cpu(), feed)
                 diffs_skip.add("onnxruntime")
             else:
                 runners["onnxruntime"] = lambda: session.logits(*feed)

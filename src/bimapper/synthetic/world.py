@@ -59,15 +59,17 @@ class Wear:
         :class:`~bimapper.synthetic.rings.RingSet`) of its polygons whose bounding boxes meet ``region``."""
         rings, layer, tree = self._all
         hit = np.sort(tree.query(region))
+        if hit.size == 0:
+            return []
         contours = rings.contours(to_pixel, hit)
-        # the rings of every hit polygon, in order: cut them where the layer changes
-        counts = rings.ring_counts(hit)
-        out, start = [], 0
-        for g in np.split(np.arange(hit.size), np.flatnonzero(np.diff(layer[hit])) + 1) if hit.size else []:
-            n = int(counts[g].sum())
-            if n:
-                out.append((self.layers[layer[hit[g[0]]]][0], contours[start : start + n]))
-            start += n
+        # the hit polygons' rings, in order: cut where the layer changes (ends[i]: rings up to hit i)
+        ends = np.cumsum(rings.ring_counts(hit)).tolist()
+        firsts = [0, *(np.flatnonzero(np.diff(layer[hit])) + 1).tolist()]
+        out = []
+        for a, b in zip(firsts, [*firsts[1:], hit.size], strict=True):
+            lo, hi = ends[a - 1] if a else 0, ends[b - 1]
+            if hi > lo:
+                out.append((self.layers[layer[hit[a]]][0], contours[lo:hi]))
         return out
 
     def puddle_contours_in(self, region, to_pixel) -> list[np.ndarray]:
