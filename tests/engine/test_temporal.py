@@ -44,6 +44,30 @@ def test_a_model_without_memory_is_the_one_before(tiny_overrides):
     assert {k for k in b if k not in a} and all(k.startswith("memory.") for k in b if k not in a)
 
 
+def test_a_residual_memory_starts_as_its_single_frame_model_and_can_learn(tiny_overrides):
+    from bimapper.data.batch import collate
+    from bimapper.engine.data import make_dataset
+
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "model.temporal.enabled=true", "model.temporal.residual=true"])
+    ds = make_dataset(cfg, "val")
+    first, second = collate([ds[0]]), collate([ds[1]])
+    torch.manual_seed(0)
+    plain = build_model(load_config("tiny-cpu", tiny_overrides)).eval()
+    torch.manual_seed(0)
+    model = build_model(cfg).eval()
+    with torch.no_grad():
+        state = model(first)["memory"]
+        carried = model(second, state)
+    # the decoder reads x + W_o state with W_o zero: the single-frame model's logits, memory or not
+    assert torch.equal(carried["bev_logits"], plain(second)["bev_logits"])
+    assert carried["memory"]["state"].abs().amax() > 0  # the state itself is carried
+    model.train()
+    model(second, state)["bev_logits"].square().mean().backward()
+    assert model.memory.out.weight.grad.abs().amax() > 0  # so training can open the memory's path
+    _, new_state = model.step(second, state["state"], torch.eye(3, dtype=torch.float64)[None], torch.tensor([False]))
+    assert new_state.shape == state["state"].shape
+
+
 @pytest.mark.slow
 def test_a_temporal_model_trains_streaming_and_evaluates_with_its_state_carried(tiny_overrides, tmp_path):
     from bimapper.engine import train

@@ -411,6 +411,9 @@ class TemporalConfig:
     # training clips of this many consecutive frames per slot, back-propagated through (truncated BPTT:
     # the state is detached only between clips); 1 = StreamMapNet's one-frame gradients
     clip: int = 1
+    # the decoder reads x + W_o state (W_o a zero-initialised 1 x 1 conv: the model starts as its
+    # single-frame self) instead of the state (StreamMapNet)
+    residual: bool = False
 
     def validate(self, key: str) -> None:
         if not self.max_jump_m > 0:

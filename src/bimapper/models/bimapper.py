@@ -148,7 +148,7 @@ class BiMapper(nn.Module):
 
     def _remember(self, x: torch.Tensor, batch: dict, memory: dict | None) -> tuple[torch.Tensor, dict]:
         """``x`` fused with the carried ``memory`` (``{"state", "pose", "keys"}`` of the previous step,
-        or None); returns the new state and the memory to carry. A slot restarts where its sample is
+        or None); returns the features the decoder reads and the memory to carry. A slot restarts where its sample is
         not the next frame of the same scene, the ego jumped more than ``max_jump_m``, or more than
         ``max_gap_s`` seconds passed between the two samples' ``meta["timestamp"]`` (where both have one)."""
         b = x.shape[0]
@@ -172,7 +172,7 @@ class BiMapper(nn.Module):
                 device=x.device,
             )
             state = self.memory(x, memory["state"], rel.to(x.device), ~follows | jump.to(x.device))
-        return state, {"state": state, "pose": pose, "keys": keys}
+        return self.memory.read(x, state), {"state": state, "pose": pose, "keys": keys}
 
     def forward(self, batch: dict, memory: dict | None = None) -> dict[str, torch.Tensor]:
         """Outputs of one batch; with ``model.temporal`` also ``out["memory"]``, the state to pass as
@@ -189,8 +189,8 @@ class BiMapper(nn.Module):
         state)`` from the previous ``state (B, C, Y/2, X/2)``, ``prev_T_cur (B, 3, 3)`` and ``reset (B,)``
         (true: start afresh; for the first frame pass zeros and true)."""
         out, x = self._fused(batch)
-        x = self.memory(x, state, prev_T_cur, reset)
-        return self._decoded(out, x)["bev_logits"], x
+        state = self.memory(x, state, prev_T_cur, reset)
+        return self._decoded(out, self.memory.read(x, state))["bev_logits"], state
 
     def _fused(self, batch: dict) -> tuple[dict[str, torch.Tensor], torch.Tensor]:
         out: dict[str, torch.Tensor] = {}
@@ -251,7 +251,7 @@ def build_model(cfg: Config, rig: Rig | None = None) -> BiMapper:
     if m.temporal.enabled:  # built last: a model without memory initialises exactly as before
         from bimapper.models.temporal import BEVMemory
 
-        memory = BEVMemory(c, cfg.grid.build().scaled(2), m.temporal.kind)
+        memory = BEVMemory(c, cfg.grid.build().scaled(2), m.temporal.kind, m.temporal.residual)
     vector_heads = None
     if m.vector.enabled:  # after the memory, for the same reason
         from bimapper.models.vector_heads import VectorHeads

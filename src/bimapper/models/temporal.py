@@ -11,7 +11,10 @@ fused with the current features by
 * ``concat``: BEVDet4D's alignment and concatenation, ``h' = conv([x, h])`` (a 3 x 3 convolution
   back to C channels).
 
-The output is the new state, also the features the decoder reads. State goes in and out
+The output is the new state. The decoder reads the state itself (StreamMapNet), or with
+``residual`` the current features plus a 1 x 1 convolution of the state, initialised to zero
+(:meth:`BEVMemory.read`): a memory model then starts as its single-frame model, its decoder seeing
+the same features, and the memory adds only what training finds it worth. State goes in and out
 explicitly (no hidden buffers): ``forward(x, state, prev_T_cur, reset)``; ``reset (B,)`` bool
 starts a scene afresh (first frame, a scene change, a pose jump or time gap beyond the configured
 bound), as does ``state=None``. :meth:`BEVMemory.clip` runs a clip of T frames the same way, so
@@ -34,7 +37,7 @@ MEMORY_KINDS = ("convgru", "concat")
 class BEVMemory(nn.Module):
     """The memory of the module docstring on ``grid`` (the features' grid) with ``channels`` C."""
 
-    def __init__(self, channels: int, grid: BEVGrid, kind: str = "convgru") -> None:
+    def __init__(self, channels: int, grid: BEVGrid, kind: str = "convgru", residual: bool = False) -> None:
         super().__init__()
         if kind not in MEMORY_KINDS:
             raise ValueError(f"model.temporal.kind: expected one of {MEMORY_KINDS}, got {kind!r}")
@@ -44,6 +47,11 @@ class BEVMemory(nn.Module):
             self.candidate = nn.Conv2d(2 * channels, channels, 3, padding=1)
         else:
             self.fuse = nn.Conv2d(2 * channels, channels, 3, padding=1)
+        self.residual = residual
+        if residual:
+            self.out = nn.Conv2d(channels, channels, 1)
+            nn.init.zeros_(self.out.weight)
+            nn.init.zeros_(self.out.bias)
 
     def forward(
         self,
@@ -70,6 +78,11 @@ class BEVMemory(nn.Module):
         n = torch.tanh(self.candidate(torch.cat([x, r * h], 1)))
         z = torch.where(valid, z, torch.ones_like(z))  # nothing remembered there: take the candidate
         return (1 - z) * h + z * n
+
+    def read(self, x: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """The features ``(B, C, Y, X)`` the decoder reads from the current features ``x`` and the new
+        ``state`` of :meth:`forward`: the state, or with ``residual`` ``x + W_o state``."""
+        return x + self.out(state) if self.residual else state
 
     def clip(self, xs: torch.Tensor, prev_T_cur: torch.Tensor, reset: torch.Tensor) -> torch.Tensor:
         """States ``(B, T, C, Y, X)`` of a clip ``xs (B, T, C, Y, X)`` with ``prev_T_cur (B, T, 3, 3)``
