@@ -1,7 +1,8 @@
 # Issue 36's evidence on today's (flat) world, 60 x 30 m: single frame against a BEV memory
 # (model.temporal: the ConvGRU over the previous frame's warped state, or BEVDet4D's concatenation),
 # trained in streaming order; `-residual`: the decoder reads the features plus a zero-initialised
-# 1 x 1 convolution of the state, so the memory model starts as the single-frame one. Every
+# 1 x 1 convolution of the state, so the memory model starts as the single-frame one; `-stream`: the
+# single-frame model trained in that streaming order (the control for the order itself). Every
 # checkpoint is also scored under the robustness suite's frame_lost and camera_crash (first 40 val
 # samples; a temporal model streams them in order, its memory carried). The `-wide` rows layer
 # configs/wide-range.yaml (100 x 50 m at 0.25 m, StreamMapNet's range; IoU by band adds 30-50 m,
@@ -21,6 +22,7 @@ variants:
   - {name: lv_only_ground-memory, config: [models/lv_only], set: [camplane.surface=ground, model.temporal.enabled=true], reference: lv_only_ground}
   - {name: ipm_cb, config: [models/ipm_cb]}
   - {name: ipm_cb-memory, config: [models/ipm_cb], set: [model.temporal.enabled=true], reference: ipm_cb}
+  - {name: ipm_cb-stream, config: [models/ipm_cb], set: [train.stream_order=true], reference: ipm_cb}
   - {name: ipm_cb-memory-residual, config: [models/ipm_cb], set: [model.temporal.enabled=true, model.temporal.residual=true], reference: ipm_cb}
   - {name: bimapper-wide, config: [models/bimapper, wide-range]}
   - {name: bimapper-wide-memory, config: [models/bimapper, wide-range], set: [model.temporal.enabled=true], reference: bimapper-wide}

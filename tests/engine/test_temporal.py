@@ -68,6 +68,22 @@ def test_a_residual_memory_starts_as_its_single_frame_model_and_can_learn(tiny_o
     assert new_state.shape == state["state"].shape
 
 
+def test_a_single_frame_model_trains_in_the_streaming_order_on_request(tiny_overrides):
+    from bimapper.engine.data import BiMapperData, scene_lengths
+
+    cfg = load_config("tiny-cpu", [*tiny_overrides, "train.stream_order=true", "train.samples_per_epoch=4"])
+    assert not cfg.model.temporal.enabled
+    loader = BiMapperData(cfg).train_dataloader()
+    assert isinstance(loader.sampler, StreamSampler)
+    first, second = (batch["meta"] for _, batch in zip(range(2), loader, strict=False))
+    for a, b in zip(first, second, strict=True):  # each slot: the next frame of its scene
+        assert (b["scene"], b["frame"]) == (a["scene"], a["frame"] + 1)
+    plain = BiMapperData(load_config("tiny-cpu", tiny_overrides)).train_dataloader()
+    assert not isinstance(plain.sampler, StreamSampler)
+    with pytest.raises(ConfigError, match="train.stream_order: data.dataset 'cam2bev' has no scene sequences"):
+        scene_lengths(load_config("cam2bev-tiny", ["train.stream_order=true"]), "train")
+
+
 @pytest.mark.slow
 def test_a_temporal_model_trains_streaming_and_evaluates_with_its_state_carried(tiny_overrides, tmp_path):
     from bimapper.engine import train

@@ -527,6 +527,9 @@ class TrainConfig:
     keep_checkpoints: str = "all"  # last.ckpt after every epoch, plus all: one per epoch; best: best.ckpt (val mIoU)
     compile: bool = False  # torch.compile the forward + losses of the training step (engine/speed.py)
     threads: int | None = None  # intra-op CPU threads of the training process (None: torch's default)
+    # a single-frame model trained in the streaming order a temporal model uses (each batch slot walks
+    # a scene frame by frame): the control that separates what the memory does from what the order does
+    stream_order: bool = False
 
     def validate(self, key: str) -> None:
         if self.threads is not None and self.threads < 1:

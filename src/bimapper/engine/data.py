@@ -62,9 +62,10 @@ class BiMapperData(L.LightningDataModule):
     def train_dataloader(self) -> DataLoader:
         ds = make_dataset(self.cfg, "train")
         rank, world = self._rank_world()
-        if self.cfg.model.temporal.enabled:
+        temporal = self.cfg.model.temporal
+        if temporal.enabled or self.cfg.train.stream_order:
             lengths = scene_lengths(self.cfg, "train")
-            clip = self.cfg.model.temporal.clip
+            clip = temporal.clip if temporal.enabled else 1
             sampler = StreamSampler(
                 lengths, self.per_device, self.cfg.seed, self.cfg.train.samples_per_epoch, rank, world, clip=clip
             )
@@ -95,8 +96,9 @@ def scene_lengths(cfg: Config, split: str) -> list[int]:
     """Frames per scene of ``split``, scenes stored one after the other (what a temporal model streams
     over): the synthetic world's fixed scenes, nuScenes' (and its export's) scenes as the devkit
     chains their samples; a ConfigError where a dataset has no sequences or augmentation is on."""
+    key = "model.temporal.enabled" if cfg.model.temporal.enabled else "train.stream_order"
     if cfg.data.augment.enabled:
-        raise ConfigError("model.temporal.enabled: with data.augment (per-sample draws) is not supported yet")
+        raise ConfigError(f"{key}: with data.augment (per-sample draws) is not supported yet")
     if cfg.data.dataset == "synthetic":
         return [cfg.data.synthetic.frames] * cfg.data.synthetic.scenes[split]
     if cfg.data.dataset == "nuscenes":
@@ -110,6 +112,6 @@ def scene_lengths(cfg: Config, split: str) -> list[int]:
             lengths[-1] += 1
         return lengths
     raise ConfigError(
-        f"model.temporal.enabled: data.dataset '{cfg.data.dataset}' has no scene sequences (Cam2BEV's samples "
+        f"{key}: data.dataset '{cfg.data.dataset}' has no scene sequences (Cam2BEV's samples "
         "are single frames); use the synthetic world or nuScenes"
     )
