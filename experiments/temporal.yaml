@@ -2,7 +2,11 @@
 # (model.temporal: the ConvGRU over the previous frame's warped state, or BEVDet4D's concatenation),
 # trained in streaming order; `-residual`: the decoder reads the features plus a zero-initialised
 # 1 x 1 convolution of the state, so the memory model starts as the single-frame one; `-stream`: the
-# single-frame model trained in that streaming order (the control for the order itself). Every
+# single-frame model trained in that streaming order (the control for the order itself); `-split`:
+# the training scenes cut into 5 runs of 4 frames dealt in random order (model.temporal.seq_split),
+# so a stretch of batches mixes five times as many scenes; evaluation still streams whole scenes. The
+# memory rows of Bi-Mapper, ground-plane LV-only and the wide range train so (seq_split=5): IPM(CB)'s
+# whole-scene memory rows showed that order costing the single frame 5 points (docs/RESULTS.md). Every
 # checkpoint is also scored under the robustness suite's frame_lost and camera_crash (first 40 val
 # samples; a temporal model streams them in order, its memory carried). The `-wide` rows layer
 # configs/wide-range.yaml (100 x 50 m at 0.25 m, StreamMapNet's range; IoU by band adds 30-50 m,
@@ -16,15 +20,18 @@ split: val
 robustness: {suites: [corruptions], corruptions: [frame_lost, camera_crash], limit: 40}
 variants:
   - {name: bimapper, config: [models/bimapper]}
-  - {name: bimapper-memory, config: [models/bimapper], set: [model.temporal.enabled=true], reference: bimapper}
-  - {name: bimapper-concat, config: [models/bimapper], set: [model.temporal.enabled=true, model.temporal.kind=concat], reference: bimapper}
+  - {name: bimapper-memory, config: [models/bimapper], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: bimapper}
+  - {name: bimapper-concat, config: [models/bimapper], set: [model.temporal.enabled=true, model.temporal.seq_split=5, model.temporal.kind=concat], reference: bimapper}
   - {name: lv_only_ground, config: [models/lv_only], set: [camplane.surface=ground]}
-  - {name: lv_only_ground-memory, config: [models/lv_only], set: [camplane.surface=ground, model.temporal.enabled=true], reference: lv_only_ground}
+  - {name: lv_only_ground-memory, config: [models/lv_only], set: [camplane.surface=ground, model.temporal.enabled=true, model.temporal.seq_split=5], reference: lv_only_ground}
   - {name: ipm_cb, config: [models/ipm_cb]}
   - {name: ipm_cb-memory, config: [models/ipm_cb], set: [model.temporal.enabled=true], reference: ipm_cb}
   - {name: ipm_cb-stream, config: [models/ipm_cb], set: [train.stream_order=true], reference: ipm_cb}
   - {name: ipm_cb-memory-residual, config: [models/ipm_cb], set: [model.temporal.enabled=true, model.temporal.residual=true], reference: ipm_cb}
+  - {name: ipm_cb-memory-split, config: [models/ipm_cb], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: ipm_cb}
+  - {name: ipm_cb-memory-residual-split, config: [models/ipm_cb], set: [model.temporal.enabled=true, model.temporal.residual=true, model.temporal.seq_split=5], reference: ipm_cb}
+  - {name: ipm_cb-stream-split, config: [models/ipm_cb], set: [train.stream_order=true, model.temporal.seq_split=5], reference: ipm_cb}
   - {name: bimapper-wide, config: [models/bimapper, wide-range]}
-  - {name: bimapper-wide-memory, config: [models/bimapper, wide-range], set: [model.temporal.enabled=true], reference: bimapper-wide}
+  - {name: bimapper-wide-memory, config: [models/bimapper, wide-range], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: bimapper-wide}
   - {name: ipm_cb-wide, config: [models/ipm_cb, wide-range]}
-  - {name: ipm_cb-wide-memory, config: [models/ipm_cb, wide-range], set: [model.temporal.enabled=true], reference: ipm_cb-wide}
+  - {name: ipm_cb-wide-memory, config: [models/ipm_cb, wide-range], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: ipm_cb-wide}

@@ -33,6 +33,26 @@ def test_each_slot_walks_its_scenes_frame_by_frame():
         StreamSampler([3, 3], 4)
 
 
+def test_split_scenes_are_dealt_as_sub_sequences_in_frame_order():
+    # 3 scenes of 5 frames cut in 2: runs of 3 and 2 frames; 6 runs dealt to 2 slots
+    s = StreamSampler([5] * 3, slots=2, seed=0, split=2)
+    assert s.scene_indices == [[0, 1, 2], [3, 4], [5, 6, 7], [8, 9], [10, 11, 12], [13, 14]]
+    order = list(s)
+    walks = [order[0::2], order[1::2]]
+    dealt = sorted(i for w in walks for i in w)
+    assert len(dealt) == len(set(dealt))  # no frame twice
+    for walk in walks:  # each walk: whole runs one after the other, every run in frame order
+        runs = [r for r in s.scene_indices if r[0] in walk]
+        assert sorted(walk) == sorted(i for r in runs for i in r)
+        for r in runs:
+            at = walk.index(r[0])
+            assert walk[at : at + len(r)] == r
+    assert StreamSampler([5] * 2, 1, split=9).scene_indices == [[i] for i in range(10)]  # at most one per frame
+    assert list(StreamSampler([5] * 2, 1, shuffle=False, split=2)) == list(range(10))  # evaluation: whole scenes
+    with pytest.raises(ValueError, match="2 sub-sequences \\(scenes cut in 2\\) for 4 batch slots"):
+        StreamSampler([3], 4, split=2)
+
+
 def test_a_model_without_memory_is_the_one_before(tiny_overrides):
     plain = build_model(load_config("tiny-cpu", tiny_overrides))
     torch.manual_seed(0)
@@ -78,6 +98,10 @@ def test_a_single_frame_model_trains_in_the_streaming_order_on_request(tiny_over
     first, second = (batch["meta"] for _, batch in zip(range(2), loader, strict=False))
     for a, b in zip(first, second, strict=True):  # each slot: the next frame of its scene
         assert (b["scene"], b["frame"]) == (a["scene"], a["frame"] + 1)
+    cut = BiMapperData(
+        load_config("tiny-cpu", [*tiny_overrides, "train.stream_order=true", "model.temporal.seq_split=2"])
+    )
+    assert len(cut.train_dataloader().sampler.scene_indices) == 2 * len(loader.sampler.scene_indices)
     plain = BiMapperData(load_config("tiny-cpu", tiny_overrides)).train_dataloader()
     assert not isinstance(plain.sampler, StreamSampler)
     with pytest.raises(ConfigError, match="train.stream_order: data.dataset 'cam2bev' has no scene sequences"):

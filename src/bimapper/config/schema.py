@@ -411,6 +411,11 @@ class TemporalConfig:
     # training clips of this many consecutive frames per slot, back-propagated through (truncated BPTT:
     # the state is detached only between clips); 1 = StreamMapNet's one-frame gradients
     clip: int = 1
+    # training: each scene cut into this many sub-sequences of near-equal length, dealt to the batch
+    # slots in random order (StreamPETR-style samplers' seq_split_num: a stretch of batches sees more
+    # scenes; the state restarts where a run does not follow the slot's last frame); 1 = whole
+    # scenes. Also orders a train.stream_order model.
+    seq_split: int = 1
     # the decoder reads x + W_o state (W_o a zero-initialised 1 x 1 conv: the model starts as its
     # single-frame self) instead of the state (StreamMapNet)
     residual: bool = False
@@ -422,6 +427,8 @@ class TemporalConfig:
             raise ConfigError(f"{key}.max_gap_s: must be positive, got {self.max_gap_s}")
         if self.clip < 1:
             raise ConfigError(f"{key}.clip: frames per training clip, at least 1, got {self.clip}")
+        if self.seq_split < 1:
+            raise ConfigError(f"{key}.seq_split: sub-sequences per training scene, at least 1, got {self.seq_split}")
 
 
 @dataclass

@@ -67,7 +67,14 @@ class BiMapperData(L.LightningDataModule):
             lengths = scene_lengths(self.cfg, "train")
             clip = temporal.clip if temporal.enabled else 1
             sampler = StreamSampler(
-                lengths, self.per_device, self.cfg.seed, self.cfg.train.samples_per_epoch, rank, world, clip=clip
+                lengths,
+                self.per_device,
+                self.cfg.seed,
+                self.cfg.train.samples_per_epoch,
+                rank,
+                world,
+                clip=clip,
+                split=temporal.seq_split,
             )
             # a clip of T frames is one batch of T x slots samples, frame-major (engine/module.py splits it)
             return self._loader(ds, sampler, sampler.generator, self.per_device * clip)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numpy as np
 import torch
 from torch.utils.data import Sampler
 
@@ -104,6 +105,13 @@ class StreamSampler(_Seeded):
     shuffle): the scenes in order, dealt the same way; with one slot every sample is seen once in
     order. With ``clip`` T > 1 every walk is cut to whole multiples of T, so T consecutive batches of
     ``slots`` form one training clip (:func:`bimapper.engine.module.clip_forward`).
+
+    ``split`` S > 1 (training): each scene is first cut into S sub-sequences of near-equal length
+    (the longer ones first), and the sub-sequences are what is permuted and dealt, so a stretch of
+    batches mixes more scenes (the ``seq_split_num`` of StreamPETR-style group samplers). A model
+    restarts its state at each one, since its first frame does not follow the slot's previous frame
+    (unless the slot's previous run is the part of the same scene just before it: then the two are
+    one longer stretch of road, as they were driven).
     """
 
     def __init__(
@@ -116,15 +124,21 @@ class StreamSampler(_Seeded):
         world: int = 1,
         shuffle: bool = True,
         clip: int = 1,
+        split: int = 1,
     ) -> None:
-        if len(lengths) < slots * world:
-            raise ValueError(
-                f"StreamSampler: {len(lengths)} scenes for {slots * world} batch slots; each slot needs one"
-            )
+        if split < 1:
+            raise ValueError(f"StreamSampler: split must be at least 1, got {split}")
         starts = [0]
         for n in lengths[:-1]:
             starts.append(starts[-1] + n)
         self.scene_indices = [list(range(a, a + n)) for a, n in zip(starts, lengths, strict=True)]
+        if shuffle and split > 1:
+            self.scene_indices = [part for scene in self.scene_indices for part in _cut(scene, split)]
+        if len(self.scene_indices) < slots * world:
+            what = "scenes" if split == 1 else f"sub-sequences (scenes cut in {split})"
+            raise ValueError(
+                f"StreamSampler: {len(self.scene_indices)} {what} for {slots * world} batch slots; each slot needs one"
+            )
         self.slots, self.seed, self.num_samples = slots, seed, num_samples
         self.rank, self.world, self.shuffle, self.clip = rank, world, shuffle, clip
         self._start()
@@ -151,3 +165,8 @@ class StreamSampler(_Seeded):
 
     def __len__(self) -> int:
         return len(self._walks()[0]) * self.slots
+
+
+def _cut(frames: list[int], parts: int) -> list[list[int]]:
+    """``frames`` in ``min(parts, len)`` consecutive runs of near-equal length, the longer ones first."""
+    return [run.tolist() for run in np.array_split(np.asarray(frames), min(parts, len(frames)))]
