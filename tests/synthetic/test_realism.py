@@ -35,6 +35,20 @@ def _paint_mask(img: np.ndarray) -> np.ndarray:
     return (img.min(axis=2) > 150) & (np.abs(img[..., 0] - img[..., 2]) < 15)
 
 
+def test_terrain_heights_and_slopes_are_the_bilinear_patch_of_their_cell():
+    heights = np.array([[0, 1, 2], [3, 5, 7], [6, 9, 12]], np.float32)  # rows y = 0, 2, 4; columns x = 0, 2, 4
+    terrain = Terrain(0.0, 0.0, 2.0, heights)
+    x = np.array([1.0, 3.0, 4.0, 10.0, -5.0, 3.0])
+    y = np.array([1.0, 1.0, 1.0, 1.0, -5.0, 3.0])
+    h, hx, hy = terrain.sample(x, y)
+    # (1, 1): corners 0, 1, 3, 5 at the centre; (3, 1): 1, 2, 5, 7; x = 4 and beyond: the last cell, fx = 1;
+    # below the grid: the corner height; (3, 3): corners 5, 7, 9, 12
+    np.testing.assert_allclose(h, [2.25, 3.75, 4.5, 4.5, 0.0, 8.25])
+    np.testing.assert_allclose(hx[[0, 1, 2, 5]], [0.75, 0.75, 0.75, 1.25])
+    np.testing.assert_allclose(hy[[0, 1, 2, 5]], [1.75, 2.25, 2.5, 2.25])
+    assert terrain.sample(x.reshape(2, 3), y.reshape(2, 3))[0].shape == (2, 3)
+
+
 def test_terrain_intersection_is_exact_on_a_plane_and_within_a_tenth_of_a_millimetre_on_hills():
     plane = Terrain.from_function(_grade, (-600, 600, -600, 600), 1.0)
     rng = np.random.default_rng(0)

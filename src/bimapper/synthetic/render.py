@@ -278,9 +278,15 @@ class Renderer:
                 frame,
             )
             noise = self.cfg.noise_std if self.world is None or lighting.noise_std is None else lighting.noise_std
-            if noise > 0:
-                rgb = rgb + noise * rng.standard_normal(rgb.shape, dtype=np.float32)
-            out["images"].append(np.clip(rgb + 0.5, 0, 255).astype(np.uint8))
+            if noise > 0:  # in place: the same float32 operations, no temporaries
+                noisy = rng.standard_normal(rgb.shape, dtype=np.float32)
+                noisy *= noise
+                noisy += rgb
+                rgb = noisy
+            else:
+                rgb = rgb.copy()
+            rgb += 0.5
+            out["images"].append(np.clip(rgb, 0, 255, out=rgb).astype(np.uint8))
             out["semantic"].append(sem)
             out["depth"].append(dep)
         result = {"images": np.stack(out["images"])}
@@ -466,7 +472,7 @@ class Renderer:
                 front, rear = lamp & (fi[face] == 3), lamp & (fi[face] == 1)
                 rgb[front] += light.headlights * np.array([150, 148, 135], np.float32)
                 rgb[rear] += light.headlights * np.array([120, 8, 8], np.float32)
-            colour[hit] = fog(rgb, z * np.linalg.norm(rays, axis=1), light)
+            colour[hit] = fog(rgb, z * np.sqrt(rays[:, 0] ** 2 + rays[:, 1] ** 2 + 1.0), light)  # |ray| (z = 1)
         sem[hit] = box_sem[bi[face]]
 
 

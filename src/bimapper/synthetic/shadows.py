@@ -49,6 +49,7 @@ class ShadowMap:
         order = np.argsort(polys.mean(axis=1) @ self.s, kind="stable")  # farthest from the sun first
         polys, self.n = polys[order], normals[bi, fi][order]
         self.d = np.einsum("fc,fc->f", self.n, polys[:, 0])
+        self.n_s = self.n @ self.s  # per face: how fast a point moves off it towards the sun
         pix = np.round((self._project(polys.reshape(-1, 3)) - self.origin) / self.res * 16).astype(np.int64)
         pix = np.clip(pix, -(2**20), 2**20).astype(np.int32).reshape(-1, 4, 2)
         for j, p in enumerate(pix):
@@ -69,6 +70,6 @@ class ShadowMap:
         face = self.ids[uv[k, 1], uv[k, 0]] - 1
         k, face = k[face >= 0], face[face >= 0]
         n = self.n[face]
-        ahead = (self.d[face] - np.einsum("mc,mc->m", n, points[k])) / (n @ self.s)
+        ahead = (self.d[face] - np.einsum("mc,mc->m", n, points[k])) / self.n_s[face]
         out[k[ahead > _BIAS]] = 0.0
         return out

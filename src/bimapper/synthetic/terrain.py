@@ -37,7 +37,12 @@ class Terrain:
 
     def __post_init__(self) -> None:
         h = self.h.astype(np.float32)
-        object.__setattr__(self, "_grid", np.ascontiguousarray(h, np.float64).ravel())
+        g = np.ascontiguousarray(h, np.float64)
+        # one row per cell: its corner h00, the x differences of its bottom and top edges and h10 (k = i W + j),
+        # so a look-up is one gather; the last row / column repeat (never read: indices stop at W - 2, H - 2)
+        gp = np.pad(g, ((0, 1), (0, 1)), mode="edge")
+        cells = np.stack([gp[:-1, :-1], gp[:-1, 1:] - gp[:-1, :-1], gp[1:, :-1], gp[1:, 1:] - gp[1:, :-1]], -1)
+        object.__setattr__(self, "_cells", np.ascontiguousarray(cells.reshape(-1, 4)))
         # the steepest bilinear-patch slope: every edge difference, times sqrt(2) for the diagonal
         ex = np.abs(np.diff(h, axis=1)).max(initial=0.0) / self.res
         ey = np.abs(np.diff(h, axis=0)).max(initial=0.0) / self.res
@@ -52,24 +57,25 @@ class Terrain:
         return cls(float(xs[0]), float(ys[0]), res, np.asarray(f(gx, gy), np.float32))
 
     def sample(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Height and its exact x / y derivatives ``(M,)`` at world points: the bilinear patch of the
-        grid cell each point falls in, in float64 (cv2.remap would quantise positions to 1/32 of a
-        cell: a staircase), so Newton's method converges quadratically on it."""
+        """Height and its exact x / y derivatives (the shape of ``x``) at world points: the bilinear patch
+        of the grid cell each point falls in, in float64 (cv2.remap would quantise positions to 1/32 of
+        a cell: a staircase), so Newton's method converges quadratically on it."""
         shape = np.shape(x)
-        g, (rows, cols) = self._grid, self.h.shape
+        h, hx, hy = self._sample(np.asarray(x, np.float64).ravel(), np.asarray(y, np.float64).ravel())
+        return h.reshape(shape), hx.reshape(shape), hy.reshape(shape)
+
+    def _sample(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        rows, cols = self.h.shape
         # np.minimum / np.maximum: np.clip's dispatch costs more than the arithmetic at these sizes
-        mx = np.minimum(np.maximum((np.asarray(x, np.float64).ravel() - self.x0) / self.res, 0), cols - 1)
-        my = np.minimum(np.maximum((np.asarray(y, np.float64).ravel() - self.y0) / self.res, 0), rows - 1)
+        mx = np.minimum(np.maximum((x - self.x0) / self.res, 0), cols - 1)
+        my = np.minimum(np.maximum((y - self.y0) / self.res, 0), rows - 1)
         j = np.minimum(mx.astype(np.int64), cols - 2)
         i = np.minimum(my.astype(np.int64), rows - 2)
         fx, fy = mx - j, my - i
-        k = i * cols + j
-        h00, h01, h10, h11 = g.take(k), g.take(k + 1), g.take(k + cols), g.take(k + cols + 1)
-        top, bottom = h00 + (h01 - h00) * fx, h10 + (h11 - h10) * fx
+        h00, dx0, h10, dx1 = self._cells.take(i * cols + j, axis=0).T
+        top, bottom = h00 + dx0 * fx, h10 + dx1 * fx
         h = top + (bottom - top) * fy
-        hx = ((h01 - h00) * (1 - fy) + (h11 - h10) * fy) / self.res
-        hy = (bottom - top) / self.res
-        return h.reshape(shape), hx.reshape(shape), hy.reshape(shape)
+        return h, (dx0 * (1 - fy) + dx1 * fy) / self.res, (bottom - top) / self.res
 
     def height(self, x, y) -> np.ndarray:
         return self.sample(np.atleast_1d(x), np.atleast_1d(y))[0]
@@ -99,6 +105,7 @@ class Terrain:
         ids, lb = idx, rate_bound[idx]
         dx, dy, dz = (np.ascontiguousarray(d[idx, c]) for c in range(3))
         dxy = np.hypot(dx, dy)
+        dxy_safe = np.maximum(dxy, 1e-9)
         n = idx.size
         # safeguarded Newton on f(t) = ray z - h: from the current point t (f, slope fp = df/dt), kept
         # inside the bracket [lo, hi] (f(lo) >= 0 > f(hi)): where Newton leaves it, regula falsi with
@@ -113,20 +120,21 @@ class Terrain:
         for _ in range(24):
             if ids.size == 0:
                 break
-            newton = np.where(fp < -1e-12, t - f / np.minimum(fp, -1e-12), np.inf)
+            step = np.where(fp < -1e-12, t - f / np.minimum(fp, -1e-12), np.inf)  # Newton
             bracketed = np.isfinite(hi)
-            safe = lo + flo / lb
-            # unbracketed: Newton, never shorter than the safe step, never more than 20 m + 50 % farther
-            # horizontally (a tight bracket when Newton overshoots a far, grazing hit)
-            reach = lo + (20.0 + 0.5 * lo * dxy) / np.maximum(dxy, 1e-9)
-            step = np.where(bracketed, newton, np.maximum(np.minimum(newton, reach), safe))
+            if not bracketed.all():
+                # unbracketed: Newton, never shorter than the safe step, never more than 20 m + 50 % farther
+                # horizontally (a tight bracket when Newton overshoots a far, grazing hit)
+                safe = lo + flo / lb
+                reach = lo + (20.0 + 0.5 * lo * dxy) / dxy_safe
+                step = np.where(bracketed, step, np.maximum(np.minimum(step, reach), safe))
             outside = bracketed & ~((step > lo) & (step < hi))
             if outside.any():
                 k = np.flatnonzero(outside)
                 span = hi[k] - lo[k]
                 step[k] = lo[k] + span * flo[k] / (flo[k] - fhi[k])
             step = np.minimum(step, t_max * 1.01)
-            h, hx, hy = self.sample(o[0] + step * dx, o[1] + step * dy)
+            h, hx, hy = self._sample(o[0] + step * dx, o[1] + step * dy)
             new_f = o[2] + step * dz - h
             t, f = step, new_f
             fp = dz - hx * dx - hy * dy
@@ -143,7 +151,7 @@ class Terrain:
             hit[ids[done]] = True
             keep = ~(done | ((step >= t_max) & above))
             if not keep.all():
-                ids, lb, dx, dy, dz, dxy = ids[keep], lb[keep], dx[keep], dy[keep], dz[keep], dxy[keep]
+                ids, lb, dx, dy, dz, dxy, dxy_safe = (v[keep] for v in (ids, lb, dx, dy, dz, dxy, dxy_safe))
                 t, f, fp, lo, flo, hi, fhi, side = (v[keep] for v in (t, f, fp, lo, flo, hi, fhi, side))
         if ids.size:  # bracketed but not yet within the tolerance: the regula-falsi point of the bracket
             k = np.isfinite(hi)
