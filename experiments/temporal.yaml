@@ -21,6 +21,7 @@ robustness: {suites: [corruptions], corruptions: [frame_lost, camera_crash], lim
 variants:
   - {name: bimapper, config: [models/bimapper]}
   - {name: bimapper-memory, config: [models/bimapper], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: bimapper}
+  - {name: bimapper-memory-residual, config: [models/bimapper], set: [model.temporal.enabled=true, model.temporal.residual=true, model.temporal.seq_split=5], reference: bimapper}
   - {name: bimapper-concat, config: [models/bimapper], set: [model.temporal.enabled=true, model.temporal.seq_split=5, model.temporal.kind=concat], reference: bimapper}
   - {name: lv_only_ground, config: [models/lv_only], set: [camplane.surface=ground]}
   - {name: lv_only_ground-memory, config: [models/lv_only], set: [camplane.surface=ground, model.temporal.enabled=true, model.temporal.seq_split=5], reference: lv_only_ground}
