@@ -44,21 +44,29 @@ def test_train_writes_checkpoints_logs_and_config(trained_run):
 
 @pytest.mark.parametrize(("keep", "names"), [("last", ["last.ckpt"]), ("best", ["best.ckpt", "last.ckpt"])])
 def test_last_checkpoint_is_written_after_every_epoch(tiny_overrides, tmp_path, keep, names):
-    """A run killed after epoch 0 has its last.ckpt (every mode); best.ckpt is the epoch of the best val mIoU."""
+    """A run killed after epoch 0 has its last.ckpt (every mode); best.ckpt is the epoch of the best val mIoU;
+    train.threads is the thread count of the training only."""
     import lightning as L
+
+    before = torch.get_num_threads()
+    threads = 2 if before == 1 else 1
 
     class Probe(L.Callback):
         seen = None
+        threads_seen = None
 
         def on_train_epoch_start(self, trainer, module):
+            self.threads_seen = torch.get_num_threads()
             if trainer.current_epoch == 1:
                 path = tmp_path / "checkpoints" / "last.ckpt"
                 self.seen = torch.load(path, map_location="cpu", weights_only=True)["epoch"] if path.is_file() else None
 
     probe = Probe()
-    cfg = load_config("tiny-cpu", tiny_overrides + [f"train.keep_checkpoints={keep}"])
+    cfg = load_config("tiny-cpu", tiny_overrides + [f"train.keep_checkpoints={keep}", f"train.threads={threads}"])
     train(cfg, tmp_path, enable_progress_bar=False, callbacks=[probe])
     assert probe.seen == 0
+    # train.threads holds while training and no longer: a library caller keeps its own setting
+    assert probe.threads_seen == threads and torch.get_num_threads() == before
     assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == names
     if keep == "best":
         miou = [float(r["val/miou"]) for r in _csv(tmp_path) if r.get("val/miou")]

@@ -19,7 +19,7 @@ from bimapper.engine.data import BiMapperData
 from bimapper.engine.datasets import check_dataset
 from bimapper.engine.module import BiMapperTask
 from bimapper.engine.run_folder import AtomicCheckpointIO, RunCSVLogger, check_resume, prepare_run_folder, run_lock
-from bimapper.engine.speed import apply_speed_settings
+from bimapper.engine.speed import torch_threads
 from bimapper.errors import ConfigError
 
 __all__ = ["EpochLines", "checkpoint_callbacks", "make_trainer", "train"]
@@ -111,7 +111,8 @@ def train(
     A ``run_dir`` that already holds a run is refused (:class:`~bimapper.engine.run_folder.RunFolderError`)
     unless ``resume`` is a checkpoint inside it, or ``force`` deletes that run's files first. A resume
     checkpoint is read weights-only and its model and optimiser recipe must equal ``cfg``'s
-    (:func:`~bimapper.engine.run_folder.check_resume`); ``train.epochs`` may grow."""
+    (:func:`~bimapper.engine.run_folder.check_resume`); ``train.epochs`` may grow. ``train.threads``
+    holds for the training only: the caller's thread count is restored on return."""
     run_dir = Path(run_dir)
     cfg = with_absolute_paths(cfg)  # the stored config (and checkpoints) name the same files from any folder
     if cfg.train.accelerator in ("gpu", "cuda") and torch.cuda.device_count() < cfg.train.devices:
@@ -123,9 +124,9 @@ def train(
     if resume is not None:  # before anything is written: readable, weights-only, the same recipe and data
         epoch = check_resume(cfg, resume).get("epoch")
     check_dataset(cfg)
-    apply_speed_settings(cfg)
     rank0 = rank_zero_only.rank == 0  # DDP workers re-enter here after rank 0 has set the folder up
-    with run_lock(run_dir, reentrant=True) if rank0 else contextlib.nullcontext():
+    lock = run_lock(run_dir, reentrant=True) if rank0 else contextlib.nullcontext()
+    with torch_threads(cfg.train.threads), lock:
         if rank0:
             prepare_run_folder(run_dir, resume, force, epoch)
         run_dir.mkdir(parents=True, exist_ok=True)
