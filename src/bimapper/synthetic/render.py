@@ -283,9 +283,7 @@ class Renderer:
                 noisy *= noise
                 noisy += rgb
                 rgb = noisy
-            else:
-                rgb = rgb.copy()
-            rgb += 0.5
+            rgb += 0.5  # rgb is this camera's own buffer (from _camera): changed in place
             out["images"].append(np.clip(rgb, 0, 255, out=rgb).astype(np.uint8))
             out["semantic"].append(sem)
             out["depth"].append(dep)

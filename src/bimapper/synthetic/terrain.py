@@ -37,10 +37,9 @@ class Terrain:
 
     def __post_init__(self) -> None:
         h = self.h.astype(np.float32)
-        g = np.ascontiguousarray(h, np.float64)
         # one row per cell: its corner h00, the x differences of its bottom and top edges and h10 (k = i W + j),
         # so a look-up is one gather; the last row / column repeat (never read: indices stop at W - 2, H - 2)
-        gp = np.pad(g, ((0, 1), (0, 1)), mode="edge")
+        gp = np.pad(h.astype(np.float64), ((0, 1), (0, 1)), mode="edge")
         cells = np.stack([gp[:-1, :-1], gp[:-1, 1:] - gp[:-1, :-1], gp[1:, :-1], gp[1:, 1:] - gp[1:, :-1]], -1)
         object.__setattr__(self, "_cells", np.ascontiguousarray(cells.reshape(-1, 4)))
         # the steepest bilinear-patch slope: every edge difference, times sqrt(2) for the diagonal
