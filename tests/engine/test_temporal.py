@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from bimapper.config import load_config
+from bimapper.data.classes import get_class_set
 from bimapper.engine.sampling import StreamSampler
 from bimapper.errors import ConfigError
 from bimapper.models import build_model
@@ -137,7 +138,39 @@ def test_a_temporal_model_trains_streaming_and_evaluates_with_its_state_carried(
     third = predictor.forward(collate([ds[0]]), second["memory"])  # back to frame 0: not the next frame
     assert torch.allclose(third["bev_logits"], first["bev_logits"], atol=1e-5)  # so it restarted
     metrics = evaluate(predictor, cfg, "val")
-    assert metrics["samples"] == len(ds) and 0 <= metrics["miou"] <= 1
+    assert metrics["samples"] == len(ds) and 0 <= metrics["miou"] <= 1 and metrics["memory"] == "carry"
+    # restarted at every frame, the model sees no state (its single-frame score); carried, each frame
+    # gets the state its predecessor returned
+    from bimapper.engine.evaluate import accumulate
+    from bimapper.metrics import BEVMetrics
+
+    class Spy:
+        def __init__(self):
+            self.given, self.returned = [], []
+
+        def forward(self, batch, memory=None):
+            out = predictor.forward(batch, memory)
+            self.given.append(memory)
+            self.returned.append(out["memory"])
+            return out
+
+    batches = [collate([ds[i]]) for i in range(len(ds))]
+
+    def score(memory):
+        spy = Spy()
+        m = BEVMetrics(get_class_set(cfg.data.classes), cfg.grid.build(), chamfer=False)
+        return accumulate(spy, batches, m, memory=memory)["iou"], spy
+
+    carried, spy = score("carry")
+    assert carried == pytest.approx(metrics["iou"], abs=1e-6)
+    assert spy.given[0] is None and all(g is r for g, r in zip(spy.given[1:], spy.returned[:-1], strict=True))
+    restarted, spy = score("reset")
+    assert spy.given == [None] * len(ds)
+    reset = evaluate(predictor, cfg, "val", tmp_path / "reset", memory="reset")
+    assert reset["iou"] == pytest.approx(restarted, abs=1e-6) and reset["memory"] == "reset"
+    assert "memory restarted at every frame" in (tmp_path / "reset" / "metrics.md").read_text()
+    with pytest.raises(ConfigError, match="--memory: expected one of"):
+        evaluate(predictor, cfg, "val", memory="off")
     from bimapper.engine.data import scene_lengths
 
     assert scene_lengths(cfg, "train") == [3, 3]

@@ -24,7 +24,11 @@ from bimapper.metrics import BEVMetrics
 from bimapper.models.bimapper import MODELS, gv_kind
 from bimapper.progress import progress
 
-__all__ = ["accumulate", "evaluate", "evaluate_checkpoint", "metrics_markdown"]
+__all__ = ["MEMORY_MODES", "accumulate", "evaluate", "evaluate_checkpoint", "metrics_markdown"]
+
+MEMORY_MODES = ("carry", "reset")
+"""How evaluation treats a temporal model's state: carried through the split in order, or restarted at
+every frame (the memory model's own single-frame score)."""
 
 
 def evaluate(
@@ -37,14 +41,19 @@ def evaluate(
     checkpoint: str = "",
     batch_size: int = 2,
     num_workers: int = 0,
+    memory: str = "carry",
 ) -> dict[str, Any]:
     """Metrics of ``predictor``'s model (or of the ground truth itself with ``gt_as_pred``) on ``split`` of
-    ``cfg``'s dataset, by its class set's protocol.
+    ``cfg``'s dataset, by its class set's protocol. A temporal model streams the split in order with its
+    state carried (``memory="carry"``), or restarts it at every frame (``"reset"``: what its memory
+    adds at inference is the difference).
 
     Writes ``out_dir/metrics.json`` and ``out_dir/metrics.md`` when ``out_dir`` is given.
     """
     if predictor is None and not gt_as_pred:
         raise ConfigError("--checkpoint: required unless --gt-as-pred")
+    if memory not in MEMORY_MODES:
+        raise ConfigError(f"--memory: expected one of {MEMORY_MODES}, got {memory!r}")
     classes = get_class_set(cfg.data.classes)
     grid = cfg.grid.build()
     ds = make_dataset(cfg, split)
@@ -61,7 +70,7 @@ def evaluate(
         from bimapper.vectors.evaluate import VectorEvaluation
 
         vectors = VectorEvaluation(provider, classes, grid, thresholds_for(grid), head_cfg=cfg.model.vector)
-    result = accumulate(None if gt_as_pred else predictor, batches, BEVMetrics(classes, grid), vectors)
+    result = accumulate(None if gt_as_pred else predictor, batches, BEVMetrics(classes, grid), vectors, memory)
     res = grid.res[0]
     if predictor is not None and not gt_as_pred:
         result["device"] = str(predictor.device)
@@ -81,6 +90,8 @@ def evaluate(
             "grid": grid.to_dict(),
         }
     )
+    if cfg.model.temporal.enabled:
+        result["memory"] = memory
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -90,18 +101,19 @@ def evaluate(
 
 
 def accumulate(
-    predictor: Predictor | None, batches: Iterable[dict], metrics: BEVMetrics, vectors=None
+    predictor: Predictor | None, batches: Iterable[dict], metrics: BEVMetrics, vectors=None, memory: str = "carry"
 ) -> dict[str, Any]:
     """``metrics`` over collated ``batches`` of ``predictor``'s logits (of the ground truth itself when
     ``predictor`` is None), computed; with ``vectors`` (a :class:`~bimapper.vectors.evaluate.VectorEvaluation`)
-    also the vector AP, under ``"vector"``."""
-    memory = None
+    also the vector AP, under ``"vector"``. A temporal model's state is carried from batch to batch
+    (``memory="carry"``) or dropped after each (``"reset"``)."""
+    state = None
     for batch in batches:
         if predictor is None:  # the ground truth as a confident prediction: logits +-10
             logits = batch["bev_gt"].float() * 20 - 10
         else:
-            out = predictor.forward(batch, memory)
-            memory = out.get("memory")  # a temporal model's state, carried to the next frame
+            out = predictor.forward(batch, state)
+            state = out.get("memory") if memory == "carry" else None  # a temporal model's state, to the next frame
             logits = out["bev_logits"].float()
         metrics.update(logits.cpu(), batch["bev_gt"].cpu(), batch["bev_valid"].cpu())
         if vectors is not None:
@@ -121,13 +133,15 @@ def evaluate_checkpoint(
     gt_as_pred: bool = False,
     device: str = "cpu",
     precision: str = "auto",
+    memory: str = "carry",
 ) -> dict[str, Any]:
     """:func:`evaluate` of a checkpoint file on its own config (with dotted ``overrides``, e.g. another
-    ``data.root``), on ``device`` (``cuda`` runs bf16 autocast unless ``precision="fp32"``)."""
+    ``data.root``), on ``device`` (``cuda`` runs bf16 autocast unless ``precision="fp32"``), a temporal
+    model's state carried or reset at every frame (``memory``)."""
     predictor = Predictor.from_checkpoint(checkpoint, device, precision)
     cfg = with_overrides(predictor.cfg, overrides)
     check_evaluation_overrides(predictor.cfg, cfg, checkpoint)
-    return evaluate(predictor, cfg, split, out_dir, gt_as_pred, limit, str(checkpoint))
+    return evaluate(predictor, cfg, split, out_dir, gt_as_pred, limit, str(checkpoint), memory=memory)
 
 
 TRAINED_KEYS = ("model", "grid", "train", "data.classes", "data.image_size_hw")
@@ -187,8 +201,10 @@ def metrics_markdown(m: dict[str, Any], classes: ClassSet) -> str:
     """The metrics as a table shaped like the paper's Table I (IoU, CD_p, CD_L, CD per scored class) for
     the ``hdmapnet`` protocol, or the Cam2BEV table (per-class IoU from one confusion matrix)."""
     names = m["classes"]
-    grid = f"grid x {m['grid']['xbound']}, y {m['grid']['ybound']}; checkpoint: {m['checkpoint'] or '-'}" + (
-        "; ground truth as prediction (protocol self-check)" if m.get("gt_as_pred") else ""
+    grid = (
+        f"grid x {m['grid']['xbound']}, y {m['grid']['ybound']}; checkpoint: {m['checkpoint'] or '-'}"
+        + ("; ground truth as prediction (protocol self-check)" if m.get("gt_as_pred") else "")
+        + ("; memory restarted at every frame" if m.get("memory") == "reset" else "")
     )
     label = _row_label(m)
     if classes.protocol == "cam2bev":

@@ -52,6 +52,13 @@ def _eval_arguments(parser: argparse.ArgumentParser) -> None:
         choices=["auto", "bf16", "fp32"],
         help="auto: bf16 autocast on a GPU, as training; fp32 elsewhere",
     )
+    parser.add_argument(
+        "--memory",
+        default="carry",
+        choices=["carry", "reset"],  # bimapper.engine.evaluate.MEMORY_MODES (not imported: torch)
+        help="a temporal model: carry its state through the split in order (default), or restart it at "
+        "every frame (what the memory adds at inference is the difference)",
+    )
 
 
 @command("eval", "Evaluate a checkpoint with the paper's protocol (IoU, Chamfer)", _eval_arguments)
@@ -68,6 +75,7 @@ def run_eval(args: argparse.Namespace) -> int:
             args.gt_as_pred,
             args.device,
             args.precision,
+            args.memory,
         )
     else:  # the protocol self-check on the ground truth needs no model (any other use is refused)
         m = evaluate(None, config_from_args(args), args.split, args.out, args.gt_as_pred, args.limit)
