@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 
 from bimapper.cli import main
@@ -162,6 +163,34 @@ def test_the_same_configuration_in_another_experiment_is_shared_not_trained_agai
     ]
     assert shared[0]["metrics"] == records[0]["metrics"] and shared[0]["variant"] == "full"
     assert (root / "results" / "other" / "full" / "seed0.json").is_file()
+
+
+@pytest.mark.slow
+def test_a_variant_starts_from_another_variants_finished_run_of_its_seed(ran):
+    root, exp, records, _ = ran
+    warm = root / "warm.yaml"
+    warm.write_text(
+        "base: tiny.yaml\nseeds: [0]\nvariants:\n  - {name: gv, config: [models/gv_only]}\n"
+        "  - {name: gv-tuned, config: [models/gv_only], set: [train.init_from=variant:gv, 'train.freeze=[gv]']}\n"
+    )
+    w = load_experiment(warm)
+    cfg = w.config(w.variant("gv-tuned"), 0)
+    start = config_hash(w.config(w.variant("gv"), 0))
+    assert start == records[2]["config_hash"] and cfg.train.init_from == f"variant:gv@{start}"
+    lines = []
+    tuned = run_experiment(w, root / "results", root / "runs", workers=1, echo=lines.append)
+    assert "shared" in lines[0] and "running" in lines[1]  # gv: tiny-table's run; gv-tuned trains from it
+    from bimapper.engine.module import read_checkpoint
+
+    first = read_checkpoint(root / "runs" / f"{start}-seed0" / "checkpoints" / "last.ckpt")["state_dict"]
+    last = read_checkpoint(root / "runs" / f"{tuned[1]['config_hash']}-seed0" / "checkpoints" / "last.ckpt")
+    assert all(torch.equal(v, last["state_dict"][k]) for k, v in first.items() if k.startswith("model.gv."))
+    with pytest.raises(ConfigError, match=r"needs variant gv's finished run of seed 7 .*missing.*--only gv --seeds 7"):
+        run_experiment(w, root / "results", root / "runs", seeds=(7,), only=("gv-tuned",), echo=lambda _: None)
+    loop = root / "loop.yaml"
+    loop.write_text("base: tiny.yaml\nvariants:\n  - {name: a, set: [train.init_from=variant:a]}\n")
+    with pytest.raises(ConfigError, match="must name another variant"):
+        load_experiment(loop)
 
 
 @pytest.mark.slow

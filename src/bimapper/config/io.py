@@ -34,6 +34,8 @@ from bimapper.rigs import bundled_rigs
 
 __all__ = [
     "PATH_KEYS",
+    "VARIANT_REFERENCE",
+    "variant_reference",
     "with_absolute_paths",
     "with_overrides",
     "load_config",
@@ -283,8 +285,20 @@ def load_config(name_or_path: str | Path | Sequence[str | Path] | None = None, o
     return config_from_dict(data, overrides)
 
 
-PATH_KEYS = ("data.root", "data.synthetic.cache", "gt.cache", "model.encoder.weights_path")
-"""Config keys that name files or folders (``data.rig`` too, when it is a file rather than a bundled rig)."""
+PATH_KEYS = ("data.root", "data.synthetic.cache", "gt.cache", "model.encoder.weights_path", "train.init_from")
+"""Config keys that name files or folders (``data.rig`` too, when it is a file rather than a bundled rig;
+``train.init_from`` unless it names an experiment variant, ``variant:NAME``)."""
+
+VARIANT_REFERENCE = "variant:"
+"""How ``train.init_from`` names another variant's run of the same experiment and seed."""
+
+
+def variant_reference(value: str | None) -> str | None:
+    """What follows ``variant:`` in a ``train.init_from`` that names an experiment variant (``NAME`` or,
+    resolved, ``NAME@HASH``); None for a file or no value."""
+    if value is None or not str(value).startswith(VARIANT_REFERENCE):
+        return None
+    return str(value)[len(VARIANT_REFERENCE) :]
 
 
 def with_absolute_paths(config: Config, base: str | Path | None = None) -> Config:
@@ -302,7 +316,7 @@ def with_absolute_paths(config: Config, base: str | Path | None = None) -> Confi
         section = data
         for part in parents:
             section = section[part]
-        if section[leaf] is not None:
+        if section[leaf] is not None and variant_reference(section[leaf]) is None:
             section[leaf] = absolute(section[leaf])
     rig = data["data"]["rig"]
     if rig not in bundled_rigs() and (base / rig).is_file():

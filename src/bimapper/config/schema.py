@@ -537,8 +537,19 @@ class TrainConfig:
     # a single-frame model trained in the streaming order a temporal model uses (each batch slot walks
     # a scene frame by frame): the control that separates what the memory does from what the order does
     stream_order: bool = False
+    # start from a trained checkpoint's model weights (a fresh run: its optimiser, epoch and RNG are not
+    # taken); weights the checkpoint lacks (a new module, e.g. model.temporal's memory) keep their
+    # initialisation. In an experiment file ``variant:NAME`` names another variant's run of the same seed.
+    init_from: str | None = None
+    # submodules of the model (names as in ``model.named_modules()``, e.g. ``gv``, ``lv``, ``merge``)
+    # kept fixed: no gradient, BatchNorm statistics frozen (eval mode) throughout training
+    freeze: tuple[str, ...] = ()
 
     def validate(self, key: str) -> None:
+        if self.init_from is not None and not str(self.init_from).strip():
+            raise ConfigError(f"{key}.init_from: a checkpoint file or null, got an empty string")
+        if any(not isinstance(f, str) or not f.strip() for f in self.freeze):
+            raise ConfigError(f"{key}.freeze: submodule names of the model, got {list(self.freeze)}")
         if self.threads is not None and self.threads < 1:
             raise ConfigError(f"{key}.threads: must be >= 1 or null (torch's default), got {self.threads}")
         if self.keep_checkpoints not in ("all", "last", "best"):

@@ -14,7 +14,7 @@ from bimapper import __version__
 from bimapper.config import Config, config_from_dict, to_data, with_overrides
 from bimapper.data.classes import get_class_set
 from bimapper.engine.speed import compiled_step
-from bimapper.errors import BimapperError
+from bimapper.errors import BimapperError, ConfigError
 from bimapper.losses import BiMapperLoss
 from bimapper.metrics import IoUAccumulator
 from bimapper.models import build_model
@@ -27,6 +27,7 @@ __all__ = [
     "clip_forward",
     "split_frames",
     "export_weights",
+    "freeze_modules",
     "make_optimizer",
     "read_checkpoint",
 ]
@@ -106,6 +107,22 @@ def _set_rng_state(rng: dict[str, Any]) -> None:
     random.setstate((version, tuple(internal), gauss))
 
 
+def freeze_modules(model: torch.nn.Module, names: tuple[str, ...] | list[str]) -> list[torch.nn.Module]:
+    """Turn off the gradients of the submodules ``names`` of ``model`` (dotted, as in
+    ``model.named_modules()``) and return them: the caller keeps them in eval mode, so that their
+    BatchNorm statistics stay as trained. An unknown name is an error listing the top-level ones."""
+    modules = dict(model.named_modules())
+    frozen = []
+    for name in names:
+        if not name or name not in modules:
+            top = [n for n, _ in model.named_children()]
+            raise ConfigError(f"train.freeze: the model has no submodule {name!r}; its top-level ones: {top}")
+        for p in modules[name].parameters():
+            p.requires_grad_(False)
+        frozen.append(modules[name])
+    return frozen
+
+
 class BiMapperTask(L.LightningModule):
     """Trains and validates a model built from ``cfg`` for ``rig`` (default: ``data.rig`` read from disk;
     a checkpoint's own rig on load); the AML schedule follows ``current_epoch``."""
@@ -125,6 +142,16 @@ class BiMapperTask(L.LightningModule):
         self._memory: dict | None = None  # model.temporal: the training state carried between steps
         self._val_memory: dict | None = None
         self._train_forward = compiled_step(cfg, self.model.forward)  # train.compile; a function, not a module
+        self._frozen = freeze_modules(self.model, cfg.train.freeze)
+        self.train()  # Lightning keeps each submodule's mode as it finds it: the frozen ones start in eval
+
+    def train(self, mode: bool = True) -> BiMapperTask:
+        """Lightning's mode switch, the ``train.freeze`` submodules kept in eval mode (their BatchNorm
+        statistics fixed)."""
+        super().train(mode)
+        for module in self._frozen:
+            module.eval()
+        return self
 
     def forward(self, batch: dict) -> dict[str, torch.Tensor]:
         return self.model(batch)

@@ -15,11 +15,13 @@ from lightning.pytorch.strategies import DDPStrategy
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
 
 from bimapper.config import Config, save_config, with_absolute_paths
+from bimapper.config.io import variant_reference
 from bimapper.engine.data import BiMapperData
 from bimapper.engine.datasets import check_dataset
 from bimapper.engine.module import BiMapperTask
 from bimapper.engine.run_folder import AtomicCheckpointIO, RunCSVLogger, check_resume, prepare_run_folder, run_lock
 from bimapper.engine.speed import torch_threads
+from bimapper.engine.warm_start import load_initial_weights
 from bimapper.errors import ConfigError
 
 __all__ = ["EpochLines", "checkpoint_callbacks", "make_trainer", "train"]
@@ -104,7 +106,12 @@ def make_trainer(cfg: Config, run_dir: Path, **overrides) -> L.Trainer:
 
 
 def train(
-    cfg: Config, run_dir: str | Path, resume: str | None = None, force: bool = False, **trainer_overrides
+    cfg: Config,
+    run_dir: str | Path,
+    resume: str | None = None,
+    force: bool = False,
+    init_from: str | Path | None = None,
+    **trainer_overrides,
 ) -> tuple[L.Trainer, BiMapperTask]:
     """Train ``cfg`` into ``run_dir`` (resolved config, checkpoints/, logs); resume from a checkpoint.
 
@@ -112,9 +119,19 @@ def train(
     unless ``resume`` is a checkpoint inside it, or ``force`` deletes that run's files first. A resume
     checkpoint is read weights-only and its model and optimiser recipe must equal ``cfg``'s
     (:func:`~bimapper.engine.run_folder.check_resume`); ``train.epochs`` may grow. ``train.threads``
-    holds for the training only: the caller's thread count is restored on return."""
+    holds for the training only: the caller's thread count is restored on return. A fresh run starts
+    from ``train.init_from``'s model weights (:func:`~bimapper.engine.warm_start.load_initial_weights`),
+    or from the checkpoint ``init_from`` where the config names an experiment variant
+    (``variant:NAME``, which the experiment runner resolves)."""
     run_dir = Path(run_dir)
     cfg = with_absolute_paths(cfg)  # the stored config (and checkpoints) name the same files from any folder
+    if init_from is None and cfg.train.init_from is not None:
+        if variant_reference(cfg.train.init_from) is not None:
+            raise ConfigError(
+                f"train.init_from: {cfg.train.init_from!r} names an experiment variant, which only "
+                "`bimapper experiment run` resolves; give a checkpoint file"
+            )
+        init_from = cfg.train.init_from
     if cfg.train.accelerator in ("gpu", "cuda") and torch.cuda.device_count() < cfg.train.devices:
         raise ConfigError(
             f"train.accelerator: '{cfg.train.accelerator}' with train.devices={cfg.train.devices}, but this machine "
@@ -133,6 +150,16 @@ def train(
         save_config(cfg, run_dir)
         L.seed_everything(cfg.seed, workers=True, verbose=False)
         task = BiMapperTask(cfg)
+        if init_from is not None and resume is None:  # a resumed run has its own weights
+            fresh = load_initial_weights(task.model, init_from)
+            if rank0:
+                print(f"initialised from {init_from}; {len(fresh)} weights of this model are new: {_names(fresh)}")
         trainer = make_trainer(cfg, run_dir, **trainer_overrides)
         trainer.fit(task, datamodule=BiMapperData(cfg), ckpt_path=resume)
     return trainer, task
+
+
+def _names(keys: list[str], most: int = 4) -> str:
+    """Weight names grouped by their first two parts (``memory.gates``), the first ``most`` of them."""
+    groups = list(dict.fromkeys(".".join(k.split(".")[:2]) for k in keys))
+    return ", ".join(groups[:most]) + (f" and {len(groups) - most} more" if len(groups) > most else "") or "none"

@@ -26,6 +26,7 @@ from typing import Any
 
 from bimapper import __version__
 from bimapper.config import Config, config_to_yaml, load_config, with_absolute_paths, with_overrides
+from bimapper.config.io import variant_reference
 from bimapper.engine.evaluate import evaluate_checkpoint
 from bimapper.engine.module import read_checkpoint
 from bimapper.engine.prepare import prepare_ground_truth
@@ -187,6 +188,28 @@ def _trained_epochs(run_dir: Path, cfg: Config) -> int | None:
     return int(read_checkpoint(last)["epoch"]) + 1
 
 
+def _start_checkpoint(exp: Experiment, cfg: Config, runs: Path, seed: int) -> Path | None:
+    """The checkpoint a ``train.init_from: variant:NAME`` run starts from: NAME's finished run of the
+    same seed under ``runs`` (:meth:`Experiment.config` put its hash after the ``@``); None for any
+    other ``init_from`` (a file, which :func:`~bimapper.engine.train.train` reads itself)."""
+    ref = variant_reference(cfg.train.init_from)
+    if ref is None:
+        return None
+    name, start = ref.split("@")
+    start_cfg = exp.config(exp.variant(name), seed)
+    run_dir = run_folder(runs, start, seed)
+    done = _trained_epochs(run_dir, with_absolute_paths(start_cfg)) or 0  # its folder of another config: refused
+    last, wanted = run_dir / "checkpoints" / "last.ckpt", start_cfg.train.epochs
+    if done < wanted:
+        raise ConfigError(
+            f"experiment {exp.name}: train.init_from {cfg.train.init_from!r} needs variant {name}'s finished run "
+            f"of seed {seed} ({last}: {'epoch ' + str(done) + ' of ' + str(wanted) if done else 'missing'}); "
+            f"run `bimapper experiment run {exp.path} --only {name} --seeds {seed}` first (a record shared from "
+            "another experiment or made on another machine leaves no run folder here: delete it to train it again)"
+        )
+    return last
+
+
 def robustness_summary(record: dict[str, Any], plan: RobustnessPlan) -> dict[str, Any]:
     """The part of a ``robustness.json`` record kept in a result record: nominal mIoU, then per rig,
     calibration error and corruption the mIoU and its paired drop (fractions, like ``metrics``)."""
@@ -250,12 +273,15 @@ def _run_one(
     start = time.perf_counter()
     commit, dirty = _git_commit()  # the code that runs: a checkout may move on during a long run
     epochs = _trained_epochs(run_dir, with_absolute_paths(cfg))  # before rendering: a wrong folder fails fast
+    to_train = epochs is None or epochs < cfg.train.epochs
+    start_from = _start_checkpoint(exp, cfg, runs, seed) if to_train else None
     _prepare_data(cfg, exp.split, workers, runs)
-    if epochs is None or epochs < cfg.train.epochs:
+    if to_train:
         resume = None if epochs is None else str(run_dir / "checkpoints" / "last.ckpt")
         if resume:
             echo(f"  resuming after epoch {epochs} of {cfg.train.epochs} from {resume}")
-        train(cfg, run_dir, resume=resume, force=resume is None)  # force: a folder killed before epoch 0 ended
+        # force: a folder killed before epoch 0 ended
+        train(cfg, run_dir, resume=resume, force=resume is None, init_from=start_from)
     trained = time.perf_counter()
     metrics = evaluate_checkpoint(run_dir / "checkpoints" / "last.ckpt", split=exp.split, out_dir=run_dir / "eval")
     robustness = _robustness(run_dir, exp.robustness, exp.split, echo) if exp.robustness else None

@@ -30,7 +30,7 @@ import yaml
 
 from bimapper.config import Config, config_to_yaml, load_config, with_overrides
 from bimapper.config.budget import with_budget
-from bimapper.config.io import read_yaml_file
+from bimapper.config.io import VARIANT_REFERENCE, read_yaml_file, variant_reference
 from bimapper.errors import ConfigError
 from bimapper.files import check_keys, check_name, short
 
@@ -98,13 +98,25 @@ class Experiment:
                 return v
         raise ConfigError(f"experiment {self.name}: no variant '{name}'; variants: {[v.name for v in self.variants]}")
 
-    def config(self, variant: Variant, seed: int) -> Config:
-        """The resolved config of ``variant`` at ``seed`` (validated)."""
+    def config(self, variant: Variant, seed: int, _via: tuple[str, ...] = ()) -> Config:
+        """The resolved config of ``variant`` at ``seed`` (validated). A ``train.init_from`` of
+        ``variant:NAME`` becomes ``variant:NAME@HASH``, HASH the named variant's config hash, so that the
+        run's identity changes with the run it starts from."""
         names = [self._resolve(n) for n in (*self.base, *variant.configs)]
         try:
-            return with_budget(with_overrides(load_config(names), [*variant.overrides, f"seed={seed}"]), variant.budget)
+            cfg = with_budget(with_overrides(load_config(names), [*variant.overrides, f"seed={seed}"]), variant.budget)
         except ConfigError as exc:
             raise ConfigError(f"experiment {self.name}, variant {variant.name}: {exc}") from None
+        ref, name = cfg.train.init_from, variant_reference(cfg.train.init_from)
+        if name is None:
+            return cfg
+        where = f"experiment {self.name}, variant {variant.name}: train.init_from"
+        if name == variant.name or name in _via or "@" in name:
+            raise ConfigError(f"{where}: {ref!r} must name another variant, without a cycle or '@'")
+        if name not in [v.name for v in self.variants]:
+            raise ConfigError(f"{where}: no variant {name!r}; variants: {[v.name for v in self.variants]}")
+        start = config_hash(self.config(self.variant(name), seed, (*_via, variant.name)))
+        return with_overrides(cfg, [f"train.init_from={VARIANT_REFERENCE}{name}@{start}"])
 
     def _resolve(self, name: str) -> str:
         local = self.folder / name
