@@ -11,6 +11,13 @@
 # samples; a temporal model streams them in order, its memory carried). The `-wide` rows layer
 # configs/wide-range.yaml (100 x 50 m at 0.25 m, StreamMapNet's range; IoU by band adds 30-50 m,
 # the vector AP uses StreamMapNet's thresholds 1.0 / 1.5 / 2.0 m).
+# `-tuned` (added 2026-12-22): the memory model started from its single-frame row's finished run of
+# the same seed (train.init_from=variant:...), the image encoder and view transform (`gv`) kept
+# fixed, so only the BEV merge, the memory and the decoder train in the streaming order: the memory
+# rows' restarted-every-frame scores (results/temporal-reset/) showed training the whole model in
+# that order costing the single frame more than the memory gives back. It trains 10 epochs on top of
+# the single frame's 10; `ipm_cb-wide-tuned` is its control: the single frame trained on the same
+# way (from its run, gv fixed, 10 more epochs, shuffled batches), so extra training is not read as memory.
 #   bimapper experiment run experiments/temporal.yaml && bimapper experiment report experiments/temporal.yaml
 name: temporal
 description: "Single frame against a streaming BEV memory, flat world, 60 x 30 m and 100 x 50 m, demo budget."
@@ -36,3 +43,6 @@ variants:
   - {name: bimapper-wide-memory, config: [models/bimapper, wide-range], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: bimapper-wide}
   - {name: ipm_cb-wide, config: [models/ipm_cb, wide-range]}
   - {name: ipm_cb-wide-memory, config: [models/ipm_cb, wide-range], set: [model.temporal.enabled=true, model.temporal.seq_split=5], reference: ipm_cb-wide}
+  - {name: ipm_cb-memory-tuned, config: [models/ipm_cb], set: [model.temporal.enabled=true, model.temporal.seq_split=5, train.init_from=variant:ipm_cb, 'train.freeze=[gv]'], reference: ipm_cb}
+  - {name: ipm_cb-wide-memory-tuned, config: [models/ipm_cb, wide-range], set: [model.temporal.enabled=true, model.temporal.seq_split=5, train.init_from=variant:ipm_cb-wide, 'train.freeze=[gv]'], reference: ipm_cb-wide}
+  - {name: ipm_cb-wide-tuned, config: [models/ipm_cb, wide-range], set: [train.init_from=variant:ipm_cb-wide, 'train.freeze=[gv]'], reference: ipm_cb-wide}
