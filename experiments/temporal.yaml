@@ -17,7 +17,8 @@
 # rows' restarted-every-frame scores (results/temporal-reset/) showed training the whole model in
 # that order costing the single frame more than the memory gives back. It trains 10 epochs on top of
 # the single frame's 10; `ipm_cb-wide-tuned` is its control: the single frame trained on the same
-# way (from its run, gv fixed, 10 more epochs, shuffled batches), so extra training is not read as memory.
+# way (from its run, gv fixed, 10 more epochs, shuffled batches), so extra training is not read as memory;
+# `ipm_cb-tuned` is the same control at 60 x 30 m for `ipm_cb-memory-tuned`.
 #   bimapper experiment run experiments/temporal.yaml && bimapper experiment report experiments/temporal.yaml
 name: temporal
 description: "Single frame against a streaming BEV memory, flat world, 60 x 30 m and 100 x 50 m, demo budget."
@@ -46,3 +47,4 @@ variants:
   - {name: ipm_cb-memory-tuned, config: [models/ipm_cb], set: [model.temporal.enabled=true, model.temporal.seq_split=5, train.init_from=variant:ipm_cb, 'train.freeze=[gv]'], reference: ipm_cb}
   - {name: ipm_cb-wide-memory-tuned, config: [models/ipm_cb, wide-range], set: [model.temporal.enabled=true, model.temporal.seq_split=5, train.init_from=variant:ipm_cb-wide, 'train.freeze=[gv]'], reference: ipm_cb-wide}
   - {name: ipm_cb-wide-tuned, config: [models/ipm_cb, wide-range], set: [train.init_from=variant:ipm_cb-wide, 'train.freeze=[gv]'], reference: ipm_cb-wide}
+  - {name: ipm_cb-tuned, config: [models/ipm_cb], set: [train.init_from=variant:ipm_cb, 'train.freeze=[gv]'], reference: ipm_cb}
