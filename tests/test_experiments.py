@@ -185,7 +185,8 @@ def test_a_variant_starts_from_another_variants_finished_run_of_its_seed(ran):
     first = read_checkpoint(root / "runs" / f"{start}-seed0" / "checkpoints" / "last.ckpt")["state_dict"]
     last = read_checkpoint(root / "runs" / f"{tuned[1]['config_hash']}-seed0" / "checkpoints" / "last.ckpt")
     assert all(torch.equal(v, last["state_dict"][k]) for k, v in first.items() if k.startswith("model.gv."))
-    with pytest.raises(ConfigError, match=r"needs variant gv's finished run of seed 7 .*missing.*--only gv --seeds 7"):
+    wanted = r"needs variant gv's finished run of seed 7 .*missing.*--only gv --seeds 7.*--results EMPTY_DIR --runs "
+    with pytest.raises(ConfigError, match=wanted):
         run_experiment(w, root / "results", root / "runs", seeds=(7,), only=("gv-tuned",), echo=lambda _: None)
     loop = root / "loop.yaml"
     loop.write_text("base: tiny.yaml\nvariants:\n  - {name: a, set: [train.init_from=variant:a]}\n")

@@ -204,8 +204,9 @@ def _start_checkpoint(exp: Experiment, cfg: Config, runs: Path, seed: int) -> Pa
         raise ConfigError(
             f"experiment {exp.name}: train.init_from {cfg.train.init_from!r} needs variant {name}'s finished run "
             f"of seed {seed} ({last}: {'epoch ' + str(done) + ' of ' + str(wanted) if done else 'missing'}); "
-            f"run `bimapper experiment run {exp.path} --only {name} --seeds {seed}` first (a record shared from "
-            "another experiment or made on another machine leaves no run folder here: delete it to train it again)"
+            f"run `bimapper experiment run {exp.path} --only {name} --seeds {seed}` first; where {name} seed {seed} is "
+            "already recorded (made on another machine, or shared from another experiment: no run folder here), "
+            f"train it again without touching the record: add `--results EMPTY_DIR --runs {runs}`"
         )
     return last
 
