@@ -35,5 +35,4 @@ def load_initial_weights(model: torch.nn.Module, path: str | Path) -> list[str]:
             )
     if not state:
         raise ConfigError(f"train.init_from: {path} holds no model weights")
-    model.load_state_dict(state, strict=False)
-    return sorted(k for k in own if k not in state)
+    return sorted(model.load_state_dict(state, strict=False).missing_keys)
